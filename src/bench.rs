@@ -1,0 +1,192 @@
+//! The standard throughput benchmark ("settle", `../shared/bench/README.md`): monodisperse
+//! spheres of radius 1 mm in a 0.1 m × 0.1 m box under lunar gravity, starting at rest from the
+//! bottom N spheres of a settled bed, with the same parameters the LAMMPS deck uses. The bed is
+//! embedded in the binary, so the benchmark runs anywhere.
+
+use std::io::Read;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use crate::dem::{
+    BodyInit, DemError, DemResult, Material, NormalDashpot, TimeStep, Vec3, Wall, World,
+    WorldParams,
+};
+
+/// The settled bed of 100 000 spheres (`x y z` per line, metres), gzip.
+pub const BED_GZ: &[u8] = include_bytes!("../data/bench/bed100k.xyz.gz");
+
+/// Sphere radius, m.
+pub const RADIUS_M: f64 = 1.0e-3;
+/// Grain density, kg/m³.
+pub const DENSITY: f64 = 2770.0;
+/// Contact stiffness (normal and tangential), N/m.
+pub const STIFFNESS: f64 = 1.0e5;
+/// Box side, m.
+pub const BOX_M: f64 = 0.1;
+
+/// One row of the benchmark table.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchRow {
+    /// Spheres.
+    pub n: usize,
+    /// Threads.
+    pub threads: usize,
+    /// Timed steps.
+    pub steps: u64,
+    /// Wall time of the timed steps, s.
+    pub wall_s: f64,
+    /// n·steps / wall_s.
+    pub sphere_steps_per_s: f64,
+    /// Mean sphere–sphere contacts per sphere at the end (2·touching pairs / n), as LAMMPS'
+    /// `compute contact/atom`.
+    pub contacts_per_sphere: f64,
+    /// Peak resident memory of the process during the case, bytes (Linux VmHWM, reset before
+    /// each case where the kernel allows).
+    pub peak_memory_bytes: u64,
+    /// Heap the world holds per sphere, bytes.
+    pub world_bytes_per_sphere: f64,
+    /// Time step, s.
+    pub dt_s: f64,
+    /// Fraction of timed wall time per stage: integrate, neighbour, contact forces, gather.
+    pub stage_fractions: [f64; 4],
+}
+
+/// Reads the embedded bed and returns the bottom `n` sphere centres (by z).
+pub fn bed_subset(n: usize) -> DemResult<Vec<Vec3>> {
+    let mut text = String::new();
+    flate2::read::GzDecoder::new(BED_GZ)
+        .read_to_string(&mut text)
+        .map_err(|e| DemError::Io {
+            path: "embedded bed100k.xyz.gz".into(),
+            source: e,
+        })?;
+    let mut pts: Vec<Vec3> = text
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .filter_map(|l| {
+            let v: Vec<f64> = l.split_whitespace().filter_map(|t| t.parse().ok()).collect();
+            (v.len() >= 3).then(|| Vec3::new(v[0], v[1], v[2]))
+        })
+        .collect();
+    if n > pts.len() {
+        return Err(DemError::InvalidParameter {
+            name: "n".into(),
+            value: n as f64,
+            requirement: format!("the bed holds {} spheres", pts.len()),
+        });
+    }
+    pts.sort_by(|a, b| a.z.total_cmp(&b.z));
+    pts.truncate(n);
+    Ok(pts)
+}
+
+/// Builds the benchmark world with the bottom `n` spheres.
+pub fn settle_world(n: usize) -> DemResult<World> {
+    let m = DENSITY * 4.0 / 3.0 * std::f64::consts::PI * RADIUS_M.powi(3);
+    let params = WorldParams {
+        gravity_mps2: Vec3::new(0.0, 0.0, -1.62),
+        time_step: TimeStep::Fixed(0.2 * (m / STIFFNESS).sqrt()),
+        // LAMMPS' gran/hooke/history without limit_damping lets the dashpot pull: same law.
+        normal_dashpot: NormalDashpot::Tensile,
+        skin_m: Some(0.2e-3),
+        ..WorldParams::default()
+    };
+    let mut w = World::new(params)?;
+    let mat = w.add_material(Material {
+        name: "bench".into(),
+        density_kg_per_m3: DENSITY,
+        normal_stiffness_n_per_m: STIFFNESS,
+        tangential_stiffness_n_per_m: STIFFNESS,
+        friction_coefficient: 0.3,
+        normal_damping_ratio: 0.7,
+        tangential_damping_ratio: 0.0,
+    })?;
+    for wall in Wall::container(Vec3::zeros(), Vec3::new(BOX_M, BOX_M, 1.0), true, mat) {
+        w.add_wall(wall)?;
+    }
+    for p in bed_subset(n)? {
+        w.add_sphere(RADIUS_M, mat, BodyInit::at(p))?;
+    }
+    w.sort_bodies_spatially();
+    w.prepare()?;
+    Ok(w)
+}
+
+fn reset_peak_rss() {
+    // "5" resets the peak resident set size (Linux ≥ 4.0); harmless where unsupported.
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Peak resident set size of this process, bytes (0 where unknown).
+pub fn peak_rss_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse::<u64>().ok())
+        })
+        .map(|kb| kb * 1024)
+        .unwrap_or(0)
+}
+
+/// Runs one case: `warm` untimed steps, then `steps` timed steps.
+pub fn run_case(n: usize, threads: usize, warm: u64, steps: u64) -> DemResult<BenchRow> {
+    reset_peak_rss();
+    let mut w = settle_world(n)?;
+    w.set_threads(threads)?;
+    w.run(warm)?;
+    w.reset_counters();
+    let t = Instant::now();
+    w.run(steps)?;
+    let wall_s = t.elapsed().as_secs_f64();
+    let c = w.counters();
+    let tot = c.total().as_secs_f64().max(1e-12);
+    let f = |d: std::time::Duration| d.as_secs_f64() / tot;
+    Ok(BenchRow {
+        n,
+        threads,
+        steps,
+        wall_s,
+        sphere_steps_per_s: n as f64 * steps as f64 / wall_s,
+        contacts_per_sphere: 2.0 * w.touching_pairs() as f64 / n as f64,
+        peak_memory_bytes: peak_rss_bytes(),
+        world_bytes_per_sphere: w.heap_bytes() as f64 / n as f64,
+        dt_s: w.dt_s(),
+        stage_fractions: [
+            f(c.integrate),
+            f(c.neighbor),
+            f(c.contacts),
+            f(c.gather),
+        ],
+    })
+}
+
+/// Formats rows as the benchmark table.
+pub fn table(rows: &[BenchRow]) -> String {
+    let mut s = String::from(
+        "     n  threads  steps   wall_s  sphere-steps/s  contacts/sphere  peak_MiB  B/sphere  \
+         stages% (integ/neigh/contact/gather)\n",
+    );
+    for r in rows {
+        s += &format!(
+            "{:>6}  {:>7}  {:>5}  {:>7.3}  {:>14.4e}  {:>15.3}  {:>8.1}  {:>8.0}  {}\n",
+            r.n,
+            r.threads,
+            r.steps,
+            r.wall_s,
+            r.sphere_steps_per_s,
+            r.contacts_per_sphere,
+            r.peak_memory_bytes as f64 / (1 << 20) as f64,
+            r.world_bytes_per_sphere,
+            r.stage_fractions
+                .iter()
+                .map(|x| format!("{:.0}", 100.0 * x))
+                .collect::<Vec<_>>()
+                .join("/")
+        );
+    }
+    s
+}

@@ -1,0 +1,265 @@
+//! Save and load the full state of a world: bodies, spheres, walls, materials, time, forces
+//! of the last pass and every contact's tangential history, so that a loaded world continues
+//! bit-for-bit as the saved one would have.
+//!
+//! File layout (little-endian): magic `LDCHKPT\0`, format version (u32), a caller's
+//! fingerprint (u64; say, a hash of the configuration that built the state), payload length
+//! (u64), payload (postcard), CRC-32 of the payload (u32). A file whose magic, version,
+//! length, checksum, contents or fingerprint do not match is refused with the reason. Files
+//! are written to a temporary name and renamed, so an interrupted save never leaves a torn
+//! checkpoint in place of a good one.
+
+use std::io::Write;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::Vec3;
+use super::body::{Bodies, Spheres};
+use super::error::{DemError, DemResult};
+use super::material::MaterialTable;
+use super::neighbor::{HistoryEntry, LevelSet};
+use super::wall::Wall;
+use super::world::{World, WorldParams};
+
+const MAGIC: &[u8; 8] = b"LDCHKPT\0";
+/// Format version; bump on any change to [`WorldState`].
+pub const FORMAT_VERSION: u32 = 1;
+
+#[derive(Serialize, Deserialize)]
+struct WorldState {
+    params: WorldParams,
+    materials: MaterialTable,
+    walls: Vec<Wall>,
+    wall_force: Vec<Vec3>,
+    bodies: Bodies,
+    spheres: Spheres,
+    index_of: Vec<u32>,
+    pair_history: Vec<HistoryEntry>,
+    wall_history: Vec<HistoryEntry>,
+    time_s: f64,
+    steps: u64,
+    forces_valid: bool,
+}
+
+fn refuse(path: &str, reason: impl Into<String>) -> DemError {
+    DemError::Checkpoint {
+        path: path.to_string(),
+        reason: reason.into(),
+    }
+}
+
+impl World {
+    /// Serialises the state into bytes (see the module docs for the layout).
+    pub fn checkpoint_bytes(&self, fingerprint: u64) -> DemResult<Vec<u8>> {
+        let (pair_history, wall_history) = self.lists.export_history();
+        let state = WorldState {
+            params: self.params.clone(),
+            materials: self.materials.clone(),
+            walls: self.walls.clone(),
+            wall_force: self.wall_force.clone(),
+            bodies: self.bodies.clone(),
+            spheres: self.spheres.clone(),
+            index_of: self.index_of.clone(),
+            pair_history,
+            wall_history,
+            time_s: self.time_s,
+            steps: self.steps,
+            forces_valid: self.forces_valid,
+        };
+        let payload = postcard::to_stdvec(&state)
+            .map_err(|e| refuse("<memory>", format!("cannot encode: {e}")))?;
+        let mut out = Vec::with_capacity(payload.len() + 32);
+        out.extend_from_slice(MAGIC);
+        out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+        out.extend_from_slice(&fingerprint.to_le_bytes());
+        out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        out.extend_from_slice(&payload);
+        out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+        Ok(out)
+    }
+
+    /// Saves to `path` atomically (temporary file, then rename).
+    pub fn save_checkpoint(&self, path: &Path, fingerprint: u64) -> DemResult<()> {
+        let bytes = self.checkpoint_bytes(fingerprint)?;
+        let io = |e: std::io::Error| DemError::Io {
+            path: path.display().to_string(),
+            source: e,
+        };
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(io)?;
+        }
+        let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+        {
+            let mut f = std::fs::File::create(&tmp).map_err(io)?;
+            f.write_all(&bytes).map_err(io)?;
+            f.sync_all().map_err(io)?;
+        }
+        std::fs::rename(&tmp, path).map_err(io)
+    }
+
+    /// Loads a checkpoint saved by [`World::save_checkpoint`]. With `expected_fingerprint`,
+    /// a checkpoint made for anything else is refused.
+    pub fn load_checkpoint(path: &Path, expected_fingerprint: Option<u64>) -> DemResult<World> {
+        let bytes = std::fs::read(path).map_err(|e| DemError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        Self::from_checkpoint_bytes(&bytes, expected_fingerprint, &path.display().to_string())
+    }
+
+    /// Decodes checkpoint bytes; `origin` names them in errors.
+    pub fn from_checkpoint_bytes(
+        bytes: &[u8],
+        expected_fingerprint: Option<u64>,
+        origin: &str,
+    ) -> DemResult<World> {
+        const HEAD: usize = 8 + 4 + 8 + 8;
+        if bytes.len() < HEAD + 4 {
+            return Err(refuse(origin, format!("truncated: {} bytes", bytes.len())));
+        }
+        if &bytes[..8] != MAGIC {
+            return Err(refuse(origin, "not a lunar-dust checkpoint (bad magic)"));
+        }
+        let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
+        let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap());
+        let version = u32_at(8);
+        if version != FORMAT_VERSION {
+            return Err(refuse(
+                origin,
+                format!("format version {version}, this build reads {FORMAT_VERSION}"),
+            ));
+        }
+        let fingerprint = u64_at(12);
+        let len = u64_at(20) as usize;
+        if bytes.len() != HEAD + len + 4 {
+            return Err(refuse(
+                origin,
+                format!(
+                    "truncated or padded: header says {} payload bytes, file holds {}",
+                    len,
+                    bytes.len().saturating_sub(HEAD + 4)
+                ),
+            ));
+        }
+        let payload = &bytes[HEAD..HEAD + len];
+        if crc32fast::hash(payload) != u32_at(HEAD + len) {
+            return Err(refuse(origin, "checksum mismatch: the file is corrupt"));
+        }
+        if let Some(want) = expected_fingerprint {
+            if want != fingerprint {
+                return Err(refuse(
+                    origin,
+                    format!(
+                        "made for a different configuration (fingerprint {fingerprint:016x}, expected {want:016x})"
+                    ),
+                ));
+            }
+        }
+        let st: WorldState = postcard::from_bytes(payload)
+            .map_err(|e| refuse(origin, format!("cannot decode: {e}")))?;
+        Self::from_state(st).map_err(|e| refuse(origin, format!("inconsistent state: {e}")))
+    }
+
+    fn from_state(st: WorldState) -> DemResult<World> {
+        let nb = st.bodies.len();
+        let ns = st.spheres.len();
+        let b = &st.bodies;
+        let lens = [
+            b.vel.len(),
+            b.ang_mom.len(),
+            b.omega.len(),
+            b.orient.len(),
+            b.mass.len(),
+            b.inv_mass.len(),
+            b.inertia.len(),
+            b.inv_inertia.len(),
+            b.force.len(),
+            b.torque.len(),
+            b.applied_force.len(),
+            b.single.len(),
+            b.motion.len(),
+            b.bounding_radius.len(),
+            b.axis_lever.len(),
+            b.id.len(),
+            st.index_of.len(),
+        ];
+        if lens.iter().any(|&l| l != nb) || b.sphere_start.len() != nb + 1 {
+            return Err(DemError::InvalidModel("body arrays differ in length".into()));
+        }
+        let s = &st.spheres;
+        if [s.body.len(), s.offset.len(), s.material.len()]
+            .iter()
+            .any(|&l| l != ns)
+        {
+            return Err(DemError::InvalidModel("sphere arrays differ in length".into()));
+        }
+        if b.sphere_start.first() != Some(&0)
+            || b.sphere_start.windows(2).any(|w| w[0] >= w[1])
+            || *b.sphere_start.last().unwrap() as usize != ns
+        {
+            return Err(DemError::InvalidModel("body sphere ranges are broken".into()));
+        }
+        for (i, &bi) in s.body.iter().enumerate() {
+            let bi = bi as usize;
+            if bi >= nb || !(b.sphere_start[bi] as usize..b.sphere_start[bi + 1] as usize).contains(&i) {
+                return Err(DemError::InvalidModel(format!("sphere {i} names a wrong body")));
+            }
+        }
+        if s.material.iter().any(|&m| m as usize >= st.materials.len())
+            || st.walls.iter().any(|w| w.material as usize >= st.materials.len())
+        {
+            return Err(DemError::InvalidModel("unknown material id".into()));
+        }
+        let mut seen = vec![false; nb];
+        for (id, &ix) in st.index_of.iter().enumerate() {
+            let ix = ix as usize;
+            if ix >= nb || seen[ix] || b.id[ix].0 as usize != id {
+                return Err(DemError::InvalidModel("body id table is broken".into()));
+            }
+            seen[ix] = true;
+        }
+        let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+        if s.kin.iter().any(|k| !(k.radius.is_finite() && k.radius > 0.0)) {
+            return Err(DemError::InvalidModel("sphere radius not finite and > 0".into()));
+        }
+        if !(b.com.iter().all(finite) && b.vel.iter().all(finite) && b.ang_mom.iter().all(finite))
+            || !st.time_s.is_finite()
+        {
+            return Err(DemError::InvalidModel("non-finite state".into()));
+        }
+        if st.pair_history.iter().any(|h| h.0 as usize >= ns || h.1 as usize >= ns)
+            || st
+                .wall_history
+                .iter()
+                .any(|h| h.0 as usize >= ns || h.1 as usize >= st.walls.len())
+        {
+            return Err(DemError::InvalidModel("contact history names unknown spheres".into()));
+        }
+        for m in st.materials.iter() {
+            m.validate()?;
+        }
+        for w in &st.walls {
+            w.validate()?;
+        }
+        let mut world = World::new(st.params)?;
+        world.materials = st.materials;
+        world.walls = st.walls;
+        world.wall_force = st.wall_force;
+        if world.wall_force.len() != world.walls.len() {
+            world.wall_force = vec![Vec3::zeros(); world.walls.len()];
+        }
+        world.bodies = st.bodies;
+        world.spheres = st.spheres;
+        world.index_of = st.index_of;
+        world.time_s = st.time_s;
+        world.steps = st.steps;
+        world.levels = LevelSet::new(&world.spheres.kin);
+        world
+            .lists
+            .install_history(ns, &world.levels, &st.pair_history, &st.wall_history);
+        world.prepare()?;
+        world.forces_valid = st.forces_valid;
+        Ok(world)
+    }
+}

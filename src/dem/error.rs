@@ -1,0 +1,116 @@
+//! The engine's one error type. Every variant carries the data that explains it, so a message
+//! names the parameter, the body or the file that is wrong.
+
+use thiserror::Error;
+
+/// Everything the engine can refuse or report.
+#[derive(Debug, Error)]
+pub enum DemError {
+    /// A parameter is out of its physical range (negative stiffness, NaN, β ≥ 1, ...).
+    #[error("invalid parameter `{name}` = {value}: {requirement}")]
+    InvalidParameter {
+        /// Where the parameter lives, e.g. `material[dust].normal_stiffness_n_per_m`.
+        name: String,
+        /// The value given (NaN and infinities are shown as such).
+        value: f64,
+        /// What the value must satisfy.
+        requirement: String,
+    },
+    /// A structural problem with the model (empty clump, unknown material, ...).
+    #[error("invalid model: {0}")]
+    InvalidModel(String),
+    /// A user-given time step above the stable bound of the explicit scheme.
+    #[error(
+        "time step {dt_s:.6e} s is above the stable bound {bound_s:.6e} s of the half-step scheme \
+         ({limiting}); the default would be {default_s:.6e} s"
+    )]
+    TimeStepTooLarge {
+        /// The step asked for.
+        dt_s: f64,
+        /// The largest step at which a binary contact does not gain energy.
+        bound_s: f64,
+        /// The default step (safety fraction of the multi-contact critical step).
+        default_s: f64,
+        /// Which contact mode sets the bound.
+        limiting: String,
+    },
+    /// A state quantity became NaN or infinite during a step: the run is numerically broken.
+    #[error("non-finite {quantity} on body {body} at step {step} (t = {time_s:.6e} s)")]
+    NonFinite {
+        /// `position`, `velocity`, `angular momentum`, ...
+        quantity: &'static str,
+        /// The body's id (as returned when it was added).
+        body: usize,
+        /// The step at which it was detected.
+        step: u64,
+        /// Physical time at detection.
+        time_s: f64,
+    },
+    /// A checkpoint that cannot be used.
+    #[error("checkpoint {path}: {reason}")]
+    Checkpoint {
+        /// File path (or `<memory>`).
+        path: String,
+        /// Why it was refused.
+        reason: String,
+    },
+    /// File-system errors, with the path.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file concerned.
+        path: String,
+        /// The underlying error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Shorthand for engine results.
+pub type DemResult<T> = Result<T, DemError>;
+
+/// Checks that `value` is finite and strictly positive.
+pub fn require_positive(name: impl Into<String>, value: f64) -> DemResult<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(DemError::InvalidParameter {
+            name: name.into(),
+            value,
+            requirement: "must be finite and > 0".into(),
+        })
+    }
+}
+
+/// Checks that `value` is finite and ≥ 0.
+pub fn require_non_negative(name: impl Into<String>, value: f64) -> DemResult<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(DemError::InvalidParameter {
+            name: name.into(),
+            value,
+            requirement: "must be finite and >= 0".into(),
+        })
+    }
+}
+
+/// Checks that `value` is finite.
+pub fn require_finite(name: impl Into<String>, value: f64) -> DemResult<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(DemError::InvalidParameter {
+            name: name.into(),
+            value,
+            requirement: "must be finite".into(),
+        })
+    }
+}
+
+/// Checks every component of a vector is finite.
+pub fn require_finite_vec(name: &str, v: &crate::dem::Vec3) -> DemResult<()> {
+    for (axis, c) in ["x", "y", "z"].iter().zip(v.iter()) {
+        require_finite(format!("{name}.{axis}"), *c)?;
+    }
+    Ok(())
+}

@@ -1,0 +1,498 @@
+//! The force pass: the contact law ([`super::contact::contact_force`]) over every listed pair
+//! and sphere–wall pair, summed into per-sphere force and torque (about the sphere's centre).
+//!
+//! Spheres are processed in fixed blocks of about [`BLOCK`] consecutive indices (never
+//! splitting a body), one rayon task per block. Inside a block the owner adds its share and,
+//! when the partner lies in the same block, the partner's share directly (sequentially, in list
+//! order); a partner in another block gets its share through the block's cross buffer (sorted
+//! by target sphere), which the target block applies in source-block order before it integrates
+//! ([`SphereSums::apply_cross`]). The order of every sum therefore depends on the block layout
+//! alone, never on the thread count, and no per-pair force needs to be stored or gathered again.
+//! (Spheres are sorted along a Morton curve, so most partners share their owner's block.)
+//!
+//! The contact point is the middle of the overlap along the line of centres,
+//! `c = x_a − n·(r_a − δ/2)`; the relative velocity is that of the two bodies' material points
+//! at `c`: `vel + omega × (c − pos)` of each sphere.
+
+use rayon::prelude::*;
+
+use super::Vec3;
+use super::body::SphereKin;
+use super::contact::{Dashpots, LawParams, NormalDashpot, contact_force, spring_dashpot};
+use super::lanes::{Lanes, Real, V3};
+use super::material::{MaterialId, MaterialTable};
+use super::neighbor::ContactLists;
+use super::parallel::SharedMut;
+use super::wall::Wall;
+
+/// Spheres per block of the force pass (fixes the summation order; see the module docs).
+pub const BLOCK: usize = 1024;
+
+/// Read-only state of a force pass.
+pub struct ForceInput<'a> {
+    /// Kinematics of every sphere.
+    pub kin: &'a [SphereKin],
+    /// Material of each sphere.
+    pub material: &'a [MaterialId],
+    /// Materials.
+    pub materials: &'a MaterialTable,
+    /// Walls.
+    pub walls: &'a [Wall],
+    /// Increment of the tangential displacement per unit slip velocity (the time step, or 0
+    /// for a set-up pass that must not advance history), s.
+    pub dt_s: f64,
+    /// Normal dashpot variant.
+    pub law: NormalDashpot,
+}
+
+/// A partner's share of a contact force whose partner lies in another block.
+#[derive(Clone, Copy, Debug, Default)]
+struct CrossEntry {
+    sphere: u32,
+    force: Vec3,
+    torque: Vec3,
+}
+
+/// Reusable per-block buffers.
+#[derive(Clone, Debug, Default)]
+struct BlockScratch {
+    /// Cross shares in pass order.
+    cross: Vec<CrossEntry>,
+    /// The same, grouped by target block (pass order kept within a group).
+    grouped: Vec<CrossEntry>,
+    /// (target block, first entry in `grouped`), ascending by block, plus an end marker.
+    groups: Vec<(u32, u32)>,
+    touching: Vec<u32>,
+}
+
+impl BlockScratch {
+    /// Groups the cross shares by target block: a counting sort over the few blocks a block's
+    /// partners lie in, keeping pass order within each group.
+    fn group_cross(&mut self, block_of: impl Fn(u32) -> u32) {
+        self.groups.clear();
+        for e in &self.cross {
+            let t = block_of(e.sphere);
+            match self.groups.iter_mut().find(|g| g.0 == t) {
+                Some(g) => g.1 += 1,
+                None => self.groups.push((t, 1)),
+            }
+        }
+        self.groups.sort_unstable_by_key(|g| g.0);
+        let mut acc = 0u32;
+        for g in self.groups.iter_mut() {
+            let c = g.1;
+            g.1 = acc;
+            acc += c;
+        }
+        self.grouped.clear();
+        self.grouped.resize(self.cross.len(), CrossEntry::default());
+        for e in &self.cross {
+            let t = block_of(e.sphere);
+            let g = self.groups.iter_mut().find(|g| g.0 == t).unwrap();
+            self.grouped[g.1 as usize] = *e;
+            g.1 += 1;
+        }
+        // Turn the running ends back into starts.
+        let mut start = 0u32;
+        for g in self.groups.iter_mut() {
+            let end = g.1;
+            g.1 = start;
+            start = end;
+        }
+        self.groups.push((u32::MAX, start));
+    }
+}
+
+/// Per-sphere totals of contact forces and of their torques about the sphere centre, plus the
+/// reusable per-block buffers.
+#[derive(Clone, Debug, Default)]
+pub struct SphereSums {
+    /// N.
+    pub force: Vec<Vec3>,
+    /// N·m, about the sphere centre.
+    pub torque: Vec<Vec3>,
+    blocks: Vec<BlockScratch>,
+    /// First sphere of each block (len = blocks + 1).
+    pub block_start: Vec<u32>,
+    /// First body of each block (len = blocks + 1).
+    pub block_body_start: Vec<u32>,
+}
+
+impl SphereSums {
+    /// Partner shares that crossed a block boundary in the last pass.
+    pub fn cross_entries(&self) -> usize {
+        self.blocks.iter().map(|b| b.cross.len()).sum()
+    }
+
+    /// Splits bodies into blocks of about [`BLOCK`] spheres; `sphere_start` is the bodies'
+    /// first-sphere table.
+    pub fn set_blocks(&mut self, sphere_start: &[u32]) {
+        self.block_start.clear();
+        self.block_body_start.clear();
+        self.block_start.push(0);
+        self.block_body_start.push(0);
+        let nb = sphere_start.len().saturating_sub(1);
+        for b in 0..nb {
+            if sphere_start[b + 1] - *self.block_start.last().unwrap() >= BLOCK as u32 || b + 1 == nb {
+                self.block_start.push(sphere_start[b + 1]);
+                self.block_body_start.push(b as u32 + 1);
+            }
+        }
+        self.blocks.resize_with(self.block_count(), BlockScratch::default);
+        for blk in &mut self.blocks {
+            blk.cross.clear();
+        }
+    }
+
+    /// Number of blocks.
+    pub fn block_count(&self) -> usize {
+        self.block_start.len().saturating_sub(1)
+    }
+
+    /// The per-sphere sums (mutable) and a view of the cross buffers, for the body pass.
+    pub fn split(&mut self) -> (&mut [Vec3], &mut [Vec3], CrossView<'_>) {
+        (
+            &mut self.force,
+            &mut self.torque,
+            CrossView {
+                blocks: &self.blocks,
+                block_start: &self.block_start,
+                block_body_start: &self.block_body_start,
+            },
+        )
+    }
+}
+
+/// Read access to the cross-block shares of the last force pass.
+pub struct CrossView<'a> {
+    blocks: &'a [BlockScratch],
+    block_start: &'a [u32],
+    block_body_start: &'a [u32],
+}
+
+impl CrossView<'_> {
+    /// Number of blocks.
+    pub fn block_count(&self) -> usize {
+        self.block_start.len().saturating_sub(1)
+    }
+
+    /// Spheres of block `t`.
+    pub fn spheres(&self, t: usize) -> std::ops::Range<usize> {
+        self.block_start[t] as usize..self.block_start[t + 1] as usize
+    }
+
+    /// Bodies of block `t`.
+    pub fn bodies(&self, t: usize) -> std::ops::Range<usize> {
+        self.block_body_start[t] as usize..self.block_body_start[t + 1] as usize
+    }
+
+    /// Adds the shares other blocks computed for the spheres of block `t` to that block's sums
+    /// (`force`, `torque`: the block's slices), in source-block order.
+    pub fn apply(&self, t: usize, force: &mut [Vec3], torque: &mut [Vec3]) {
+        let lo = self.block_start[t];
+        for (src, b) in self.blocks.iter().enumerate() {
+            if src == t {
+                continue;
+            }
+            if let Some(w) = b.groups.windows(2).find(|w| w[0].0 == t as u32) {
+                for e in &b.grouped[w[0].1 as usize..w[1].1 as usize] {
+                    let s = (e.sphere - lo) as usize;
+                    force[s] += e.force;
+                    torque[s] += e.torque;
+                }
+            }
+        }
+    }
+}
+
+/// One sphere's kinematics in lane form.
+#[derive(Clone, Copy)]
+struct KinLanes<T> {
+    pos: V3<T>,
+    radius: T,
+    vel: V3<T>,
+    omega: V3<T>,
+    inv_mass: T,
+}
+
+/// Geometry and law of sphere–sphere contacts, for one contact or [`LANES`] at a time: force
+/// on `a`, torques on `a` and `b` about their centres, updated history.
+#[inline(always)]
+fn sphere_pair<T: Real>(
+    a: &KinLanes<T>,
+    b: &KinLanes<T>,
+    xi: V3<T>,
+    coef: (T, T, T, T, T),
+    dt: T,
+    law: NormalDashpot,
+) -> [V3<T>; 4] {
+    let (kn, ks, mu, cn_coef, cs_coef) = coef;
+    let zero = T::splat(0.0);
+    let d = a.pos.sub(b.pos);
+    let dist2 = d.dot(d);
+    let dist = dist2.sqrt();
+    let apart = dist2.gt(zero);
+    let inv = T::splat(1.0) / T::select(apart, dist, T::splat(1.0));
+    let n = V3::select(apart, d.scale(inv), V3::new(zero, zero, T::splat(1.0)));
+    let overlap = a.radius + b.radius - dist;
+    let arm_a = n.scale(-(a.radius - T::splat(0.5) * overlap));
+    // Arm of the contact point from the partner's centre.
+    let arm_b = arm_a.add(d);
+    let v_rel = a.vel.add(a.omega.cross(arm_a)).sub(b.vel.add(b.omega.cross(arm_b)));
+    // Dashpots from the effective mass: c = 2·β·sqrt(k)·sqrt(m_eff).
+    let inv_sum = a.inv_mass + b.inv_mass;
+    let has_mass = inv_sum.gt(zero);
+    let sqrt_m_eff = T::select(has_mass, T::splat(1.0) / T::select(has_mass, inv_sum, T::splat(1.0)).sqrt(), zero);
+    let p = LawParams {
+        kn,
+        ks,
+        mu,
+        cn: cn_coef * sqrt_m_eff,
+        cs: cs_coef * sqrt_m_eff,
+    };
+    let (f, xi_new) = spring_dashpot(n, overlap, v_rel, xi, &p, dt, law);
+    [f, arm_a.cross(f), arm_b.cross(f), xi_new]
+}
+
+/// Phase 2 of a block: the law on the touching pairs, `N` at a time; results are applied in
+/// pair order, so the sums are the same as one at a time.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn touching_pairs_lanes<const N: usize>(
+    touching: &[u32],
+    owner: &[u32],
+    partner: &[u32],
+    xis: &mut [Vec3],
+    ps: usize,
+    (lo, hi): (usize, usize),
+    bf: &mut [Vec3],
+    bt: &mut [Vec3],
+    cross: &mut Vec<CrossEntry>,
+    inp: &ForceInput,
+) {
+    let kin = inp.kin;
+    // One material pair for every contact (the common case): broadcast its parameters.
+    let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
+    for group in touching.chunks(N) {
+        // Gather the group into lanes. A short group is padded with copies of its first pair,
+        // whose results are dropped.
+        let mut g = [[0.0f64; 30]; N];
+        for (l, row) in g.iter_mut().enumerate() {
+            let k = group[l.min(group.len() - 1)] as usize;
+            let (i, j) = (owner[k] as usize, partner[k] as usize);
+            let (ka, kb) = (&kin[i], &kin[j]);
+            let x = &xis[k - ps];
+            let p = match &uniform {
+                Some(p) => p,
+                None => inp.materials.pair(inp.material[i], inp.material[j]),
+            };
+            *row = [
+                ka.pos.x, ka.pos.y, ka.pos.z, ka.radius, ka.vel.x, ka.vel.y, ka.vel.z, ka.omega.x,
+                ka.omega.y, ka.omega.z, ka.inv_mass, kb.pos.x, kb.pos.y, kb.pos.z, kb.radius,
+                kb.vel.x, kb.vel.y, kb.vel.z, kb.omega.x, kb.omega.y, kb.omega.z, kb.inv_mass,
+                x.x, x.y, x.z, p.kn, p.ks, p.mu, p.normal_dashpot_coef, p.tangential_dashpot_coef,
+            ];
+        }
+        let col = |c: usize| {
+            let mut v = [0.0; N];
+            for (l, x) in v.iter_mut().enumerate() {
+                *x = g[l][c];
+            }
+            Lanes(v)
+        };
+        let side = |o: usize| KinLanes {
+            pos: V3::new(col(o), col(o + 1), col(o + 2)),
+            radius: col(o + 3),
+            vel: V3::new(col(o + 4), col(o + 5), col(o + 6)),
+            omega: V3::new(col(o + 7), col(o + 8), col(o + 9)),
+            inv_mass: col(o + 10),
+        };
+        let (a, b) = (side(0), side(11));
+        let xi = V3::new(col(22), col(23), col(24));
+        let coef = (col(25), col(26), col(27), col(28), col(29));
+        let [f, ta, tb, xn] = sphere_pair(&a, &b, xi, coef, Lanes::splat(inp.dt_s), inp.law);
+        for (l, &k) in group.iter().enumerate() {
+            let k = k as usize;
+            let (i, j) = (owner[k] as usize, partner[k] as usize);
+            let get = |v: &V3<Lanes<N>>| Vec3::new(v.x.0[l], v.y.0[l], v.z.0[l]);
+            let (fl, tal, tbl) = (get(&f), get(&ta), get(&tb));
+            xis[k - ps] = get(&xn);
+            bf[i - lo] += fl;
+            bt[i - lo] += tal;
+            if (lo..hi).contains(&j) {
+                bf[j - lo] -= fl;
+                bt[j - lo] -= tbl;
+            } else {
+                cross.push(CrossEntry {
+                    sphere: j as u32,
+                    force: -fl,
+                    torque: -tbl,
+                });
+            }
+        }
+    }
+}
+
+macro_rules! lanes_with_feature {
+    ($name:ident, $feat:literal, $n:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $name(
+            touching: &[u32],
+            owner: &[u32],
+            partner: &[u32],
+            xis: &mut [Vec3],
+            ps: usize,
+            block: (usize, usize),
+            bf: &mut [Vec3],
+            bt: &mut [Vec3],
+            cross: &mut Vec<CrossEntry>,
+            inp: &ForceInput,
+        ) {
+            touching_pairs_lanes::<$n>(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+        }
+    };
+}
+lanes_with_feature!(touching_pairs_avx512, "avx512f", 8);
+lanes_with_feature!(touching_pairs_avx2, "avx2", 4);
+
+/// Runs phase 2 with the widest vectors the processor has: 8 lanes with AVX-512, 4 with AVX2,
+/// else 2. The results are the same whichever runs: the lane arithmetic is identical.
+#[allow(clippy::too_many_arguments)]
+fn touching_pairs(
+    touching: &[u32],
+    owner: &[u32],
+    partner: &[u32],
+    xis: &mut [Vec3],
+    ps: usize,
+    block: (usize, usize),
+    bf: &mut [Vec3],
+    bt: &mut [Vec3],
+    cross: &mut Vec<CrossEntry>,
+    inp: &ForceInput,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") && std::env::var_os("LD_NO512").is_none() {
+            // SAFETY: the processor supports AVX-512F.
+            return unsafe {
+                touching_pairs_avx512(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+            };
+        }
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor supports AVX2.
+            return unsafe {
+                touching_pairs_avx2(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+            };
+        }
+    }
+    touching_pairs_lanes::<2>(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+}
+
+/// Evaluates every listed sphere pair and sphere–wall pair into `sums`.
+pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &ForceInput) {
+    let n = inp.kin.len();
+    sums.force.resize(n, Vec3::zeros());
+    sums.torque.resize(n, Vec3::zeros());
+    let blocks = sums.block_count();
+    let block_start = &sums.block_start;
+    let start = &lists.start;
+    let wall_start = &lists.wall_start;
+    let owner = &lists.pairs.owner;
+    let partner = &lists.pairs.partner;
+    let touch_all = SharedMut::new(&mut lists.pairs.touching);
+    let xi_all = SharedMut::new(&mut lists.pairs.xi);
+    let wall_slots = SharedMut::new(&mut lists.wall_slots);
+    let sum_f = SharedMut::new(&mut sums.force);
+    let sum_t = SharedMut::new(&mut sums.torque);
+    let kin = inp.kin;
+    let block_task = |blk: usize, scratch: &mut BlockScratch| {
+        let (lo, hi) = (block_start[blk] as usize, block_start[blk + 1] as usize);
+        let (ps, pe) = (start[lo] as usize, start[hi] as usize);
+        // SAFETY: block `blk` alone touches the sums of spheres lo..hi, the pairs they own
+        // (ps..pe) and their wall contacts.
+        let (bf, bt, xis, touch) = unsafe {
+            (
+                sum_f.slice(lo..hi),
+                sum_t.slice(lo..hi),
+                xi_all.slice(ps..pe),
+                touch_all.slice(ps..pe),
+            )
+        };
+        let walls = unsafe { wall_slots.slice(wall_start[lo] as usize..wall_start[hi] as usize) };
+        bf.fill(Vec3::zeros());
+        bt.fill(Vec3::zeros());
+        scratch.cross.clear();
+        // Phase 1, one flat loop over the block's pairs: which pairs touch (compacted into
+        // `touching` without a data-dependent branch); a pair that came apart forgets its
+        // history. Only pairs whose state changed write anything.
+        let touching = &mut scratch.touching;
+        if touching.len() < pe - ps {
+            touching.resize(pe - ps, 0);
+        }
+        let mut count = 0usize;
+        for k in ps..pe {
+            let (a, b) = (&kin[owner[k] as usize], &kin[partner[k] as usize]);
+            let (dx, dy, dz) = (a.pos.x - b.pos.x, a.pos.y - b.pos.y, a.pos.z - b.pos.z);
+            let rsum = a.radius + b.radius;
+            let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
+            touching[count] = k as u32;
+            count += hit as usize;
+            if hit as u8 != touch[k - ps] {
+                touch[k - ps] = hit as u8;
+                if !hit {
+                    xis[k - ps] = Vec3::zeros();
+                }
+            }
+        }
+        // Phase 2: the law on the touching pairs.
+        touching_pairs(
+            &touching[..count],
+            owner,
+            partner,
+            xis,
+            ps,
+            (lo, hi),
+            bf,
+            bt,
+            &mut scratch.cross,
+            inp,
+        );
+        for slot in walls.iter_mut() {
+            let i = slot.sphere as usize;
+            let a = &kin[i];
+            let wall = &inp.walls[slot.wall as usize];
+            let (dist, n) = wall.distance(&a.pos);
+            if dist >= a.radius {
+                slot.xi = Vec3::zeros();
+                slot.force = Vec3::zeros();
+                continue;
+            }
+            let overlap = a.radius - dist;
+            let arm_a = n * -(a.radius - 0.5 * overlap);
+            let v_rel = a.vel + a.omega.cross(&arm_a) - wall.velocity_mps;
+            let p = inp.materials.pair(inp.material[i], wall.material);
+            let (cn, cs) = p.dashpots(a.inv_mass, 0.0);
+            let dash = Dashpots {
+                normal: cn,
+                tangential: cs,
+            };
+            let f = contact_force(&n, overlap, &v_rel, &mut slot.xi, p, &dash, inp.dt_s, inp.law);
+            slot.force = f;
+            bf[i - lo] += f;
+            bt[i - lo] += arm_a.cross(&f);
+        }
+        scratch.group_cross(|sphere| (block_start.partition_point(|&b| b <= sphere) - 1) as u32);
+    };
+    if blocks <= 1 {
+        if let Some(c) = sums.blocks.first_mut() {
+            block_task(0, c);
+        }
+    } else {
+        sums.blocks
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(blk, c)| block_task(blk, c));
+    }
+}

@@ -1,0 +1,1214 @@
+//! The world: bodies, spheres, walls, materials and contacts, advanced by a fixed time step.
+//!
+//! One step is a pipeline over plain arrays (the order LAMMPS and rapier use):
+//! 1. **initial integrate** (per body, parallel): half kick `v += F·dt/2m`, `L += T·dt/2`;
+//!    drift `x += v·dt`; free rotation of the orientation with `L` fixed; world positions of the
+//!    body's spheres; largest sphere displacement since the last neighbour build.
+//! 2. walls move by their prescribed velocity.
+//! 3. **neighbour lists** are rebuilt if any sphere may have closed the skin.
+//! 4. **forces** (per contact, parallel): the contact law for every listed pair and wall pair.
+//! 5. **gather + final integrate** (per body, parallel): sum the body's contact forces and
+//!    torques in list order, add gravity and applied forces, second half kick.
+//!
+//! Nothing in a step allocates once the lists have reached their working size, and no result
+//! depends on the number of threads.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use nalgebra::UnitQuaternion;
+use serde::{Deserialize, Serialize};
+
+use super::Vec3;
+use super::body::{BodyId, BodyInit, Bodies, Motion, SphereKin, Spheres};
+use super::contact::NormalDashpot;
+use super::error::{DemError, DemResult, require_finite, require_finite_vec, require_positive};
+use super::forces::{ForceInput, SphereSums, contact_pass};
+use super::integrate::{angular_velocity, free_rotation, prescribed_rotation, rotational_energy};
+use super::material::{Material, MaterialId, MaterialTable};
+use super::neighbor::{BuildInput, ContactLists, LevelSet};
+use super::parallel::{SharedMut, fixed_chunk_sum};
+use super::shape::ScaledClump;
+use super::timestep::{
+    BodyInertia, ContactExtremes, DEFAULT_DESIGN_CONTACTS, DEFAULT_SAFETY, StepEstimate,
+    StepEstimator,
+};
+use super::wall::Wall;
+
+/// How the time step is chosen.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TimeStep {
+    /// The default: safety fraction × critical step ([`super::timestep`]).
+    #[default]
+    Auto,
+    /// A fixed step in seconds; refused if above the stable bound.
+    Fixed(f64),
+}
+
+/// Physical and numerical parameters of a world.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct WorldParams {
+    /// Gravitational acceleration, m/s² (lunar: `[0, 0, -1.62]`).
+    pub gravity_mps2: Vec3,
+    /// Time-step choice.
+    pub time_step: TimeStep,
+    /// Normal dashpot variant (default: no tension).
+    pub normal_dashpot: NormalDashpot,
+    /// Verlet skin, m; `None` = 0.2 × the smallest sphere radius.
+    pub skin_m: Option<f64>,
+    /// Contacts per body assumed by the critical-step estimate.
+    pub design_contacts: f64,
+    /// Safety fraction of the critical step.
+    pub safety: f64,
+}
+
+impl Default for WorldParams {
+    fn default() -> Self {
+        WorldParams {
+            gravity_mps2: Vec3::new(0.0, 0.0, -1.62),
+            time_step: TimeStep::Auto,
+            normal_dashpot: NormalDashpot::NoTension,
+            skin_m: None,
+            design_contacts: DEFAULT_DESIGN_CONTACTS,
+            safety: DEFAULT_SAFETY,
+        }
+    }
+}
+
+impl WorldParams {
+    /// Checks every field.
+    pub fn validate(&self) -> DemResult<()> {
+        require_finite_vec("gravity_mps2", &self.gravity_mps2)?;
+        if let TimeStep::Fixed(dt) = self.time_step {
+            require_positive("time_step", dt)?;
+        }
+        if let Some(s) = self.skin_m {
+            require_positive("skin_m", s)?;
+        }
+        require_positive("design_contacts", self.design_contacts)?;
+        if !(self.safety > 0.0 && self.safety <= 1.0) {
+            return Err(DemError::InvalidParameter {
+                name: "safety".into(),
+                value: self.safety,
+                requirement: "must lie in (0, 1]".into(),
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Where the time went, per stage (rapier's `counters`).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Counters {
+    /// Steps taken.
+    pub steps: u64,
+    /// Neighbour-list rebuilds.
+    pub rebuilds: u64,
+    /// Initial integration.
+    pub integrate: Duration,
+    /// Neighbour-list rebuilds.
+    pub neighbor: Duration,
+    /// Contact force pass (sphere–sphere and sphere–wall).
+    pub contacts: Duration,
+    /// Gather and final integration.
+    pub gather: Duration,
+}
+
+impl Counters {
+    /// Total time of all stages.
+    pub fn total(&self) -> Duration {
+        self.integrate + self.neighbor + self.contacts + self.gather
+    }
+}
+
+/// Which parts of a step a body pass does. A step is "open" (half kick, drift, rotate,
+/// sphere kinematics), forces, then "close" (gather, half kick); inside a run the close of one
+/// step and the open of the next share a pass over the bodies, with exactly the same arithmetic
+/// as two passes.
+#[derive(Clone, Copy, Debug)]
+struct BodyPass {
+    gather: bool,
+    final_kick: bool,
+    drift: bool,
+}
+
+impl BodyPass {
+    const GATHER: BodyPass = BodyPass {
+        gather: true,
+        final_kick: false,
+        drift: false,
+    };
+    const OPEN: BodyPass = BodyPass {
+        gather: false,
+        final_kick: false,
+        drift: true,
+    };
+    const CLOSE: BodyPass = BodyPass {
+        gather: true,
+        final_kick: true,
+        drift: false,
+    };
+    const CLOSE_OPEN: BodyPass = BodyPass {
+        gather: true,
+        final_kick: true,
+        drift: true,
+    };
+}
+
+/// The simulated system.
+pub struct World {
+    pub(crate) params: WorldParams,
+    pub(crate) materials: MaterialTable,
+    pub(crate) walls: Vec<Wall>,
+    pub(crate) wall_force: Vec<Vec3>,
+    pub(crate) bodies: Bodies,
+    pub(crate) spheres: Spheres,
+    pub(crate) index_of: Vec<u32>,
+    pub(crate) lists: ContactLists,
+    sums: SphereSums,
+    pub(crate) levels: LevelSet,
+    pos_at_build: Vec<Vec3>,
+    wall_travel_m: f64,
+    pub(crate) dt_s: f64,
+    estimate: Option<StepEstimate>,
+    skin_m: f64,
+    pub(crate) time_s: f64,
+    pub(crate) steps: u64,
+    structure_dirty: bool,
+    needs_rebuild: bool,
+    pub(crate) forces_valid: bool,
+    /// The body arrays changed since the sphere kinematics were derived from them.
+    kin_stale: bool,
+    counters: Counters,
+    pool: Arc<rayon::ThreadPool>,
+    threads: usize,
+}
+
+fn build_pool(threads: usize) -> DemResult<Arc<rayon::ThreadPool>> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map(Arc::new)
+        .map_err(|e| DemError::InvalidModel(format!("cannot start {threads} threads: {e}")))
+}
+
+impl World {
+    /// An empty world.
+    pub fn new(params: WorldParams) -> DemResult<Self> {
+        params.validate()?;
+        let threads = rayon::current_num_threads().max(1);
+        Ok(World {
+            params,
+            materials: MaterialTable::default(),
+            walls: Vec::new(),
+            wall_force: Vec::new(),
+            bodies: Bodies::default(),
+            spheres: Spheres::default(),
+            index_of: Vec::new(),
+            lists: ContactLists::default(),
+            sums: SphereSums::default(),
+            levels: LevelSet::default(),
+            pos_at_build: Vec::new(),
+            wall_travel_m: 0.0,
+            dt_s: 0.0,
+            estimate: None,
+            skin_m: 0.0,
+            time_s: 0.0,
+            steps: 0,
+            structure_dirty: true,
+            needs_rebuild: true,
+            forces_valid: false,
+            kin_stale: false,
+            counters: Counters::default(),
+            pool: build_pool(threads)?,
+            threads,
+        })
+    }
+
+    /// Runs the world's parallel loops on `n` threads (results do not change).
+    pub fn set_threads(&mut self, n: usize) -> DemResult<()> {
+        if n == 0 {
+            return Err(DemError::InvalidParameter {
+                name: "threads".into(),
+                value: 0.0,
+                requirement: "must be >= 1".into(),
+            });
+        }
+        self.pool = build_pool(n)?;
+        self.threads = n;
+        Ok(())
+    }
+
+    /// Threads used.
+    pub fn threads(&self) -> usize {
+        self.threads
+    }
+
+    /// Adds a material (or finds the identical one of the same name).
+    pub fn add_material(&mut self, m: Material) -> DemResult<MaterialId> {
+        let id = self.materials.add(m)?;
+        self.structure_dirty = true;
+        Ok(id)
+    }
+
+    /// The material table.
+    pub fn materials(&self) -> &MaterialTable {
+        &self.materials
+    }
+
+    fn check_material(&self, id: MaterialId, what: &str) -> DemResult<()> {
+        if (id as usize) < self.materials.len() {
+            Ok(())
+        } else {
+            Err(DemError::InvalidModel(format!("{what}: unknown material id {id}")))
+        }
+    }
+
+    /// Adds a wall; returns its index.
+    pub fn add_wall(&mut self, w: Wall) -> DemResult<usize> {
+        w.validate()?;
+        self.check_material(w.material, &format!("wall[{}]", w.name))?;
+        self.walls.push(w);
+        self.wall_force.push(Vec3::zeros());
+        self.structure_dirty = true;
+        Ok(self.walls.len() - 1)
+    }
+
+    /// Adds a rigid body built from `clump` (its mass already set by its density), with every
+    /// sphere of material `material`.
+    pub fn add_body(
+        &mut self,
+        clump: &ScaledClump,
+        material: MaterialId,
+        init: BodyInit,
+    ) -> DemResult<BodyId> {
+        let what = format!("body[{}]", self.bodies.len());
+        self.check_material(material, &what)?;
+        if clump.radii.is_empty() || clump.radii.len() != clump.offsets.len() {
+            return Err(DemError::InvalidModel(format!("{what}: a body needs spheres")));
+        }
+        require_positive(format!("{what}.mass_kg"), clump.mass_kg)?;
+        for (a, i) in ["x", "y", "z"].iter().zip(clump.principal_inertia_kg_m2.iter()) {
+            require_positive(format!("{what}.principal_inertia_kg_m2.{a}"), *i)?;
+        }
+        for (k, r) in clump.radii.iter().enumerate() {
+            require_positive(format!("{what}.sphere[{k}].radius_m"), *r)?;
+            require_finite_vec(&format!("{what}.sphere[{k}].offset_m"), &clump.offsets[k])?;
+        }
+        require_finite_vec(&format!("{what}.position_m"), &init.position_m)?;
+        require_finite_vec(&format!("{what}.velocity_mps"), &init.velocity_mps)?;
+        require_finite_vec(&format!("{what}.angular_velocity_radps"), &init.angular_velocity_radps)?;
+        let q = init.orientation.quaternion();
+        for (c, v) in ["w", "i", "j", "k"].iter().zip([q.w, q.i, q.j, q.k]) {
+            require_finite(format!("{what}.orientation.{c}"), v)?;
+        }
+        let orient = init.orientation * clump.body_to_template;
+        let free = init.motion == Motion::Free;
+        let inertia = clump.principal_inertia_kg_m2;
+        let inv_inertia = if free { inertia.map(|i| 1.0 / i) } else { Vec3::zeros() };
+        let ang_mom = if free {
+            orient.transform_vector(
+                &orient
+                    .inverse_transform_vector(&init.angular_velocity_radps)
+                    .component_mul(&inertia),
+            )
+        } else {
+            Vec3::zeros()
+        };
+        let id = BodyId(self.index_of.len() as u32);
+        let b = self.bodies.len() as u32;
+        let bd = &mut self.bodies;
+        bd.com.push(init.position_m);
+        bd.vel.push(init.velocity_mps);
+        bd.ang_mom.push(ang_mom);
+        bd.omega.push(init.angular_velocity_radps);
+        bd.orient.push(orient);
+        bd.mass.push(clump.mass_kg);
+        bd.inv_mass.push(if free { 1.0 / clump.mass_kg } else { 0.0 });
+        bd.inertia.push(inertia);
+        bd.inv_inertia.push(inv_inertia);
+        bd.force.push(Vec3::zeros());
+        bd.torque.push(Vec3::zeros());
+        bd.applied_force.push(Vec3::zeros());
+        if bd.sphere_start.is_empty() {
+            bd.sphere_start.push(0);
+        }
+        let single = clump.is_single_sphere();
+        bd.single.push(single);
+        bd.motion.push(init.motion);
+        bd.bounding_radius.push(clump.bounding_radius_m);
+        let mut lever = Vec3::zeros();
+        for (o, r) in clump.offsets.iter().zip(&clump.radii) {
+            for a in 0..3 {
+                let (j, k) = ((a + 1) % 3, (a + 2) % 3);
+                lever[a] = lever[a].max((o[j] * o[j] + o[k] * o[k]).sqrt() + r);
+            }
+        }
+        bd.axis_lever.push(lever);
+        bd.id.push(id);
+        for (o, r) in clump.offsets.iter().zip(&clump.radii) {
+            let arm = orient.transform_vector(o);
+            self.spheres.kin.push(SphereKin {
+                pos: init.position_m + arm,
+                radius: *r,
+                vel: init.velocity_mps + init.angular_velocity_radps.cross(&arm),
+                omega: init.angular_velocity_radps,
+                inv_mass: if free { 1.0 / clump.mass_kg } else { 0.0 },
+            });
+            self.spheres.body.push(b);
+            self.spheres.offset.push(*o);
+            self.spheres.material.push(material);
+        }
+        bd.sphere_start.push(self.spheres.len() as u32);
+        self.index_of.push(b);
+        self.structure_dirty = true;
+        self.forces_valid = false;
+        Ok(id)
+    }
+
+    /// Adds a free sphere of radius `radius_m` (mass from the material's density).
+    pub fn add_sphere(
+        &mut self,
+        radius_m: f64,
+        material: MaterialId,
+        init: BodyInit,
+    ) -> DemResult<BodyId> {
+        self.check_material(material, "sphere")?;
+        require_positive(format!("body[{}].radius_m", self.bodies.len()), radius_m)?;
+        let rho = self.materials.get(material).density_kg_per_m3;
+        self.add_body(&ScaledClump::sphere(radius_m, rho), material, init)
+    }
+
+    /// Resolves what depends on the model's structure: size levels, skin, time step. Called by
+    /// [`World::step`]; call it directly to see the time step before running.
+    pub fn prepare(&mut self) -> DemResult<()> {
+        if !self.structure_dirty {
+            return Ok(());
+        }
+        let n = self.spheres.len();
+        let (pairs, walls) = self.lists.export_history();
+        self.levels = LevelSet::new(&self.spheres.kin);
+        self.lists.install_history(n, &self.levels, &pairs, &walls);
+        let r_min = self.spheres.kin.iter().map(|k| k.radius).fold(f64::INFINITY, f64::min);
+        self.skin_m = self.params.skin_m.unwrap_or(if r_min.is_finite() { 0.2 * r_min } else { 1e-3 });
+        let est = self.estimate_time_step();
+        self.dt_s = match self.params.time_step {
+            TimeStep::Auto => est.default_s,
+            TimeStep::Fixed(dt) => {
+                if dt > est.stable_bound_s {
+                    return Err(DemError::TimeStepTooLarge {
+                        dt_s: dt,
+                        bound_s: est.stable_bound_s,
+                        default_s: est.default_s,
+                        limiting: est.bound_mode.clone(),
+                    });
+                }
+                dt
+            }
+        };
+        if !self.dt_s.is_finite() {
+            // No free body: any step is stable; pick the default of a world with nothing moving.
+            self.dt_s = match self.params.time_step {
+                TimeStep::Fixed(dt) => dt,
+                TimeStep::Auto => 1e-5,
+            };
+        }
+        self.estimate = Some(est);
+        self.sums.set_blocks(&self.bodies.sphere_start);
+        self.structure_dirty = false;
+        self.needs_rebuild = true;
+        Ok(())
+    }
+
+    /// The stable bound, critical step and default step for the current model.
+    pub fn estimate_time_step(&self) -> StepEstimate {
+        let nm = self.materials.len();
+        // Materials that grains and walls present can meet.
+        let mut present = vec![false; nm];
+        for &m in &self.spheres.material {
+            present[m as usize] = true;
+        }
+        for w in &self.walls {
+            present[w.material as usize] = true;
+        }
+        let extremes: Vec<ContactExtremes> = (0..nm)
+            .map(|a| {
+                let mut e = ContactExtremes {
+                    kn: 0.0,
+                    ks: 0.0,
+                    beta_n: 0.0,
+                    beta_s: 0.0,
+                };
+                for b in (0..nm).filter(|&b| present[b]) {
+                    let p = self.materials.pair(a as MaterialId, b as MaterialId);
+                    e.kn = e.kn.max(p.kn);
+                    e.ks = e.ks.max(p.ks);
+                    e.beta_n = e.beta_n.max(p.beta_n);
+                    e.beta_s = e.beta_s.max(p.beta_s);
+                }
+                e
+            })
+            .collect();
+        let mut est = StepEstimator::new(self.params.design_contacts, self.params.safety);
+        // Bodies of identical make give identical estimates: evaluate each make once.
+        let mut seen: Vec<(u64, u64, MaterialId)> = Vec::new();
+        for b in 0..self.bodies.len() {
+            if self.bodies.motion[b] != Motion::Free {
+                continue;
+            }
+            let mut e = ContactExtremes {
+                kn: 0.0,
+                ks: 0.0,
+                beta_n: 0.0,
+                beta_s: 0.0,
+            };
+            let mut first_mat = 0;
+            for s in self.bodies.spheres(b) {
+                let x = &extremes[self.spheres.material[s] as usize];
+                first_mat = self.spheres.material[s];
+                e.kn = e.kn.max(x.kn);
+                e.ks = e.ks.max(x.ks);
+                e.beta_n = e.beta_n.max(x.beta_n);
+                e.beta_s = e.beta_s.max(x.beta_s);
+            }
+            let make = (
+                self.bodies.mass[b].to_bits(),
+                self.bodies.inertia[b].x.to_bits() ^ self.bodies.axis_lever[b].x.to_bits(),
+                first_mat,
+            );
+            if seen.contains(&make) {
+                continue;
+            }
+            if seen.len() < 64 {
+                seen.push(make);
+            }
+            let inertia = BodyInertia {
+                mass_kg: self.bodies.mass[b],
+                principal_inertia: self.bodies.inertia[b],
+                axis_lever_m: self.bodies.axis_lever[b],
+            };
+            est.add_body(&format!("body {}", self.bodies.id[b].0), &inertia, &e);
+        }
+        est.finish()
+    }
+
+    fn build_input(&self) -> BuildInput<'_> {
+        BuildInput {
+            kin: &self.spheres.kin,
+            body: &self.spheres.body,
+            walls: &self.walls,
+            skin_m: self.skin_m,
+        }
+    }
+
+    fn rebuild_lists(&mut self) {
+        let t = Instant::now();
+        let mut lists = std::mem::take(&mut self.lists);
+        let mut levels = std::mem::take(&mut self.levels);
+        lists.rebuild(&self.build_input(), &mut levels);
+        self.lists = lists;
+        self.levels = levels;
+        self.pos_at_build.clear();
+        self.pos_at_build
+            .extend(self.spheres.kin.iter().map(|k| k.pos));
+        self.wall_travel_m = 0.0;
+        self.needs_rebuild = false;
+        self.counters.rebuilds += 1;
+        self.counters.neighbor += t.elapsed();
+    }
+
+    /// Contact forces at the current state into the per-sphere sums. `history_dt_s` is the
+    /// step for a real step and 0 for the set-up pass, which must not advance the tangential
+    /// history.
+    fn contact_forces(&mut self, history_dt_s: f64) {
+        let t = Instant::now();
+        let inp = ForceInput {
+            kin: &self.spheres.kin,
+            material: &self.spheres.material,
+            materials: &self.materials,
+            walls: &self.walls,
+            dt_s: history_dt_s,
+            law: self.params.normal_dashpot,
+        };
+        contact_pass(&mut self.lists, &mut self.sums, &inp);
+        for f in self.wall_force.iter_mut() {
+            *f = Vec3::zeros();
+        }
+        for s in &self.lists.wall_slots {
+            self.wall_force[s.wall as usize] -= s.force;
+        }
+        self.counters.contacts += t.elapsed();
+    }
+
+    /// Sets the per-sphere kinematics from the body state (after bodies were added or a
+    /// velocity was set).
+    fn refresh_kinematics(&mut self) {
+        let bd = &self.bodies;
+        let sp = &mut self.spheres;
+        for s in 0..sp.kin.len() {
+            let b = sp.body[s] as usize;
+            let arm = bd.orient[b].transform_vector(&sp.offset[s]);
+            let k = &mut sp.kin[s];
+            k.pos = bd.com[b] + arm;
+            k.vel = bd.vel[b] + bd.omega[b].cross(&arm);
+            k.omega = bd.omega[b];
+        }
+    }
+
+    /// One pass over the bodies doing the parts of a step given by `pass`; returns the largest
+    /// sphere displacement since the last neighbour build (when the pass drifts), m.
+    fn body_pass(&mut self, pass: BodyPass) -> DemResult<f64> {
+        let t = Instant::now();
+        let dt = self.dt_s;
+        let half_dt = 0.5 * dt;
+        let g = self.params.gravity_mps2;
+        let bad = AtomicBool::new(false);
+        let bd = &mut self.bodies;
+        let sp = &mut self.spheres;
+        let (sum_force, sum_torque, cross) = self.sums.split();
+        let sum_f = SharedMut::new(sum_force);
+        let sum_t = SharedMut::new(sum_torque);
+        let pos_at_build = &self.pos_at_build;
+        let have_build = pos_at_build.len() == sp.len();
+        let com = SharedMut::new(&mut bd.com);
+        let vel = SharedMut::new(&mut bd.vel);
+        let ang_mom = SharedMut::new(&mut bd.ang_mom);
+        let omega = SharedMut::new(&mut bd.omega);
+        let orient = SharedMut::new(&mut bd.orient);
+        let force = SharedMut::new(&mut bd.force);
+        let torque = SharedMut::new(&mut bd.torque);
+        let kin = SharedMut::new(&mut sp.kin);
+        let (mass, inv_mass, inv_inertia, single, motion, applied, sstart, offset) = (
+            &bd.mass,
+            &bd.inv_mass,
+            &bd.inv_inertia,
+            &bd.single,
+            &bd.motion,
+            &bd.applied_force,
+            &bd.sphere_start,
+            &sp.offset,
+        );
+        let inertia = &bd.inertia;
+        let body_step = |b: usize| -> f64 {
+            let range = sstart[b] as usize..sstart[b + 1] as usize;
+            let free = motion[b] == Motion::Free;
+            // SAFETY: body b and its sphere range are touched by task b only.
+            unsafe {
+                if single[b] && free {
+                    // A free sphere: its kinematics record is its state during a run (ω = L/I
+                    // for isotropic inertia); the body arrays are written when the run closes.
+                    let s = range.start;
+                    let k = kin.get(s);
+                    let (f, tq) = if pass.gather {
+                        (applied[b] + g * mass[b] + *sum_f.get(s), *sum_t.get(s))
+                    } else {
+                        (*force.get(b), *torque.get(b))
+                    };
+                    let (a_h, alpha_h) = (inv_mass[b] * half_dt, inv_inertia[b].x * half_dt);
+                    if pass.final_kick {
+                        k.vel += f * a_h;
+                        k.omega += tq * alpha_h;
+                        if !(k.vel.x + k.vel.y + k.vel.z + k.omega.x + k.omega.y + k.omega.z).is_finite() {
+                            bad.store(true, Ordering::Relaxed);
+                        }
+                    }
+                    if !pass.drift {
+                        *force.get(b) = f;
+                        *torque.get(b) = tq;
+                        *com.get(b) = k.pos;
+                        *vel.get(b) = k.vel;
+                        *omega.get(b) = k.omega;
+                        *ang_mom.get(b) = k.omega * inertia[b].x;
+                        return 0.0;
+                    }
+                    k.vel += f * a_h;
+                    k.pos += k.vel * dt;
+                    k.omega += tq * alpha_h;
+                    let m2 = if have_build { (k.pos - pos_at_build[s]).norm_squared() } else { 0.0 };
+                    return if m2.is_nan() { f64::INFINITY } else { m2 };
+                }
+                let x = com.get(b);
+                let v = vel.get(b);
+                let l = ang_mom.get(b);
+                let q = orient.get(b);
+                if pass.gather {
+                    let mut f = applied[b];
+                    if free {
+                        f += g * mass[b];
+                    }
+                    let mut tq = Vec3::zeros();
+                    for s in range.clone() {
+                        f += *sum_f.get(s);
+                        tq += *sum_t.get(s);
+                        if !single[b] {
+                            tq += ((*kin.get(s)).pos - *x).cross(sum_f.get(s));
+                        }
+                    }
+                    *force.get(b) = f;
+                    *torque.get(b) = tq;
+                }
+                if pass.final_kick && free {
+                    *v += *force.get(b) * (inv_mass[b] * half_dt);
+                    *l += *torque.get(b) * half_dt;
+                    if !pass.drift {
+                        *omega.get(b) = if single[b] {
+                            *l * inv_inertia[b].x
+                        } else {
+                            angular_velocity(q, l, &inv_inertia[b])
+                        };
+                    }
+                    if !(v.x + v.y + v.z + l.x + l.y + l.z).is_finite() {
+                        bad.store(true, Ordering::Relaxed);
+                    }
+                }
+                if !pass.drift {
+                    return 0.0;
+                }
+                match motion[b] {
+                    Motion::Free => {
+                        *v += *force.get(b) * (inv_mass[b] * half_dt);
+                        *x += *v * dt;
+                        *l += *torque.get(b) * half_dt;
+                        if single[b] {
+                            *omega.get(b) = *l * inv_inertia[b].x;
+                        } else {
+                            *q = free_rotation(q, l, &inv_inertia[b], dt);
+                            *omega.get(b) = angular_velocity(q, l, &inv_inertia[b]);
+                        }
+                    }
+                    Motion::Prescribed => {
+                        *x += *v * dt;
+                        if !single[b] {
+                            *q = prescribed_rotation(q, omega.get(b), dt);
+                        }
+                    }
+                }
+                let w = *omega.get(b);
+                let mut m2 = 0.0f64;
+                if single[b] {
+                    let s = range.start;
+                    let k = kin.get(s);
+                    k.pos = *x;
+                    k.vel = *v;
+                    k.omega = w;
+                    if have_build {
+                        m2 = (*x - pos_at_build[s]).norm_squared();
+                    }
+                } else {
+                    let rot = q.to_rotation_matrix();
+                    for s in range {
+                        let arm = rot * offset[s];
+                        let k = kin.get(s);
+                        k.pos = *x + arm;
+                        k.vel = *v + w.cross(&arm);
+                        k.omega = w;
+                        if have_build {
+                            m2 = m2.max((k.pos - pos_at_build[s]).norm_squared());
+                        }
+                    }
+                }
+                if m2.is_nan() { f64::INFINITY } else { m2 }
+            }
+        };
+        let block_task = |blk: usize| -> f64 {
+            if pass.gather {
+                let r = cross.spheres(blk);
+                // SAFETY: block blk alone touches the sums of its spheres.
+                unsafe { cross.apply(blk, sum_f.slice(r.clone()), sum_t.slice(r)) };
+            }
+            cross.bodies(blk).map(body_step).fold(0.0, f64::max)
+        };
+        let nblocks = cross.block_count();
+        let max2 = if nblocks <= 1 {
+            (0..nblocks).map(block_task).fold(0.0, f64::max)
+        } else {
+            (0..nblocks)
+                .into_par_iter()
+                .map(block_task)
+                .reduce(|| 0.0, f64::max)
+        };
+        self.counters.integrate += t.elapsed();
+        if bad.load(Ordering::Relaxed) {
+            return Err(self.first_non_finite());
+        }
+        Ok(max2.sqrt())
+    }
+
+    fn first_non_finite(&self) -> DemError {
+        let bd = &self.bodies;
+        for b in 0..bd.len() {
+            let checks: [(&'static str, &Vec3); 4] = [
+                ("position", &bd.com[b]),
+                ("velocity", &bd.vel[b]),
+                ("angular momentum", &bd.ang_mom[b]),
+                ("force", &bd.force[b]),
+            ];
+            for (q, v) in checks {
+                if !v.iter().all(|c| c.is_finite()) {
+                    return DemError::NonFinite {
+                        quantity: q,
+                        body: bd.id[b].0 as usize,
+                        step: self.steps,
+                        time_s: self.time_s,
+                    };
+                }
+            }
+        }
+        DemError::NonFinite {
+            quantity: "torque",
+            body: 0,
+            step: self.steps,
+            time_s: self.time_s,
+        }
+    }
+
+    /// Advances one step.
+    pub fn step(&mut self) -> DemResult<()> {
+        self.run(1)
+    }
+
+    /// Advances `steps` steps. Bit-identical to calling [`World::step`] that many times.
+    pub fn run(&mut self, steps: u64) -> DemResult<()> {
+        if steps == 0 {
+            return Ok(());
+        }
+        let pool = self.pool.clone();
+        pool.install(|| self.run_on_pool(steps))
+    }
+
+    /// Advances until `stop(world)` returns true (checked every `check_every` steps) or
+    /// `max_steps` have run. Returns the number of steps taken.
+    pub fn run_until<F: FnMut(&World) -> bool>(
+        &mut self,
+        max_steps: u64,
+        check_every: u64,
+        mut stop: F,
+    ) -> DemResult<u64> {
+        let every = check_every.max(1);
+        let mut done = 0;
+        while done < max_steps {
+            let n = every.min(max_steps - done);
+            self.run(n)?;
+            done += n;
+            if stop(self) {
+                break;
+            }
+        }
+        Ok(done)
+    }
+
+    fn run_on_pool(&mut self, steps: u64) -> DemResult<()> {
+        self.prepare()?;
+        if self.kin_stale || !self.forces_valid {
+            self.refresh_kinematics();
+            self.kin_stale = false;
+        }
+        if !self.forces_valid {
+            if self.needs_rebuild {
+                self.rebuild_lists();
+            }
+            self.contact_forces(0.0);
+            self.body_pass(BodyPass::GATHER)?;
+            self.forces_valid = true;
+        }
+        let mut disp = self.body_pass(BodyPass::OPEN)?;
+        for k in 0..steps {
+            let mut wall_speed: f64 = 0.0;
+            for w in &mut self.walls {
+                w.advance(self.dt_s);
+                wall_speed = wall_speed.max(w.velocity_mps.norm());
+            }
+            self.wall_travel_m += wall_speed * self.dt_s;
+            if self.needs_rebuild || disp + self.wall_travel_m > 0.5 * self.skin_m {
+                self.rebuild_lists();
+            }
+            self.contact_forces(self.dt_s);
+            self.time_s += self.dt_s;
+            self.steps += 1;
+            self.counters.steps += 1;
+            let last = k + 1 == steps;
+            disp = self.body_pass(if last { BodyPass::CLOSE } else { BodyPass::CLOSE_OPEN })?;
+        }
+        Ok(())
+    }
+
+    // ----- accessors -------------------------------------------------------------------
+
+    /// The fixed time step, s (after [`World::prepare`]).
+    pub fn dt_s(&self) -> f64 {
+        self.dt_s
+    }
+
+    /// The time-step estimate of the current model (after [`World::prepare`]).
+    pub fn step_estimate(&self) -> Option<&StepEstimate> {
+        self.estimate.as_ref()
+    }
+
+    /// Verlet skin, m (after [`World::prepare`]).
+    pub fn skin_m(&self) -> f64 {
+        self.skin_m
+    }
+
+    /// Physical time, s.
+    pub fn time_s(&self) -> f64 {
+        self.time_s
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &WorldParams {
+        &self.params
+    }
+
+    /// Stage timers.
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    /// Zeroes the stage timers.
+    pub fn reset_counters(&mut self) {
+        self.counters = Counters::default();
+    }
+
+    /// Number of bodies.
+    pub fn body_count(&self) -> usize {
+        self.bodies.len()
+    }
+
+    /// Number of spheres.
+    pub fn sphere_count(&self) -> usize {
+        self.spheres.len()
+    }
+
+    /// Body arrays (index order, see [`World::index`]).
+    pub fn bodies(&self) -> &Bodies {
+        &self.bodies
+    }
+
+    /// Sphere arrays.
+    pub fn spheres(&self) -> &Spheres {
+        &self.spheres
+    }
+
+    /// Walls.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// Mutable wall (to move or re-shape it; the neighbour lists are rebuilt next step).
+    pub fn wall_mut(&mut self, w: usize) -> &mut Wall {
+        self.needs_rebuild = true;
+        &mut self.walls[w]
+    }
+
+    /// Sets a wall's prescribed velocity (a servo-controlled platen), m/s.
+    pub fn set_wall_velocity(&mut self, w: usize, v: Vec3) -> DemResult<()> {
+        require_finite_vec(&format!("wall[{w}].velocity_mps"), &v)?;
+        self.walls[w].velocity_mps = v;
+        Ok(())
+    }
+
+    /// Force the grains exerted on wall `w` in the last force pass, N.
+    pub fn wall_force(&self, w: usize) -> Vec3 {
+        self.wall_force[w]
+    }
+
+    /// Current array index of a body.
+    pub fn index(&self, id: BodyId) -> usize {
+        self.index_of[id.0 as usize] as usize
+    }
+
+    /// Centre of mass, m.
+    pub fn position(&self, id: BodyId) -> Vec3 {
+        self.bodies.com[self.index(id)]
+    }
+
+    /// Velocity, m/s.
+    pub fn velocity(&self, id: BodyId) -> Vec3 {
+        self.bodies.vel[self.index(id)]
+    }
+
+    /// Angular velocity, world frame, rad/s.
+    pub fn angular_velocity(&self, id: BodyId) -> Vec3 {
+        self.bodies.omega[self.index(id)]
+    }
+
+    /// Angular momentum about the centre of mass, kg·m²/s.
+    pub fn angular_momentum(&self, id: BodyId) -> Vec3 {
+        self.bodies.ang_mom[self.index(id)]
+    }
+
+    /// Orientation (body principal frame → world).
+    pub fn orientation(&self, id: BodyId) -> UnitQuaternion<f64> {
+        self.bodies.orient[self.index(id)]
+    }
+
+    /// Total force of the last force pass, N (contact reaction for a prescribed body).
+    pub fn force(&self, id: BodyId) -> Vec3 {
+        self.bodies.force[self.index(id)]
+    }
+
+    /// Mass, kg.
+    pub fn mass(&self, id: BodyId) -> f64 {
+        self.bodies.mass[self.index(id)]
+    }
+
+    /// Sets a body's velocity (the prescribed velocity for a prescribed body).
+    pub fn set_velocity(&mut self, id: BodyId, v: Vec3) -> DemResult<()> {
+        require_finite_vec("velocity_mps", &v)?;
+        let b = self.index(id);
+        self.bodies.vel[b] = v;
+        self.kin_stale = true;
+        Ok(())
+    }
+
+    /// Sets a body's angular velocity, world frame.
+    pub fn set_angular_velocity(&mut self, id: BodyId, w: Vec3) -> DemResult<()> {
+        require_finite_vec("angular_velocity_radps", &w)?;
+        let b = self.index(id);
+        self.bodies.omega[b] = w;
+        if self.bodies.motion[b] == Motion::Free {
+            let q = self.bodies.orient[b];
+            self.bodies.ang_mom[b] = q.transform_vector(
+                &q.inverse_transform_vector(&w)
+                    .component_mul(&self.bodies.inertia[b]),
+            );
+        }
+        self.kin_stale = true;
+        Ok(())
+    }
+
+    /// Sets a constant force applied to a body, N.
+    pub fn set_applied_force(&mut self, id: BodyId, f: Vec3) -> DemResult<()> {
+        require_finite_vec("applied_force_n", &f)?;
+        let b = self.index(id);
+        let change = f - self.bodies.applied_force[b];
+        self.bodies.applied_force[b] = f;
+        self.bodies.force[b] += change;
+        Ok(())
+    }
+
+    /// Translational and rotational kinetic energy of the free bodies, J.
+    pub fn kinetic_energy(&self) -> (f64, f64) {
+        let bd = &self.bodies;
+        let e = fixed_chunk_sum(bd.len(), Vec3::zeros(), |b| {
+            if bd.motion[b] != Motion::Free {
+                return Vec3::zeros();
+            }
+            let t = 0.5 * bd.mass[b] * bd.vel[b].norm_squared();
+            let r = if bd.single[b] {
+                0.5 * bd.ang_mom[b].norm_squared() * bd.inv_inertia[b].x
+            } else {
+                rotational_energy(&bd.orient[b], &bd.ang_mom[b], &bd.inv_inertia[b])
+            };
+            Vec3::new(t, r, 0.0)
+        });
+        (e.x, e.y)
+    }
+
+    /// Gravitational potential energy of the free bodies, `−Σ m·g·x`, J.
+    pub fn potential_energy(&self) -> f64 {
+        let bd = &self.bodies;
+        let g = self.params.gravity_mps2;
+        fixed_chunk_sum(bd.len(), 0.0, |b| {
+            if bd.motion[b] == Motion::Free {
+                -bd.mass[b] * g.dot(&bd.com[b])
+            } else {
+                0.0
+            }
+        })
+    }
+
+    /// Sphere pairs overlapping now.
+    pub fn touching_pairs(&self) -> usize {
+        let l = &self.lists;
+        let kin = &self.spheres.kin;
+        (0..l.start.len().saturating_sub(1))
+            .map(|i| {
+                (l.start[i] as usize..l.start[i + 1] as usize)
+                    .filter(|&k| {
+                        let j = l.pairs.partner[k] as usize;
+                        let r = kin[i].radius + kin[j].radius;
+                        (kin[i].pos - kin[j].pos).norm_squared() < r * r
+                    })
+                    .count()
+            })
+            .sum()
+    }
+
+    /// Sphere–wall pairs touching now.
+    pub fn touching_wall_pairs(&self) -> usize {
+        self.lists
+            .wall_slots
+            .iter()
+            .filter(|p| p.force != Vec3::zeros())
+            .count()
+    }
+
+    /// Pairs in the neighbour list (touching or within the skin).
+    pub fn listed_pairs(&self) -> usize {
+        self.lists.pair_count()
+    }
+
+    /// Bytes of heap the world holds in its arrays and lists (not counting the thread pool).
+    pub fn heap_bytes(&self) -> usize {
+        use std::mem::size_of;
+        let nb = self.bodies.len();
+        let ns = self.spheres.len();
+        nb * (11 * size_of::<Vec3>() + 3 * size_of::<f64>() + size_of::<UnitQuaternion<f64>>() + 16)
+            + ns * (size_of::<SphereKin>() + 3 * size_of::<Vec3>() + 8)
+            + self.lists.heap_bytes()
+    }
+
+    /// Re-orders bodies (and their spheres) along a Morton curve of their positions so that
+    /// neighbours sit close in memory. Body ids, contact history and forces are kept.
+    pub fn sort_bodies_spatially(&mut self) {
+        let nb = self.bodies.len();
+        if nb < 2 {
+            return;
+        }
+        let (pairs, walls) = self.lists.export_history();
+        let cell = 2.0
+            * self
+                .spheres
+                .kin
+                .iter()
+                .map(|k| k.radius)
+                .fold(f64::INFINITY, f64::min);
+        let lo = self
+            .bodies
+            .com
+            .iter()
+            .fold(Vec3::repeat(f64::INFINITY), |a, x| a.inf(x));
+        let morton = |x: &Vec3| -> u64 {
+            let spread = |v: u64| {
+                let mut v = v & 0x1F_FFFF;
+                v = (v | (v << 32)) & 0x1F_0000_0000_FFFF;
+                v = (v | (v << 16)) & 0x1F_0000_FF00_00FF;
+                v = (v | (v << 8)) & 0x100F_00F0_0F00_F00F;
+                v = (v | (v << 4)) & 0x10C3_0C30_C30C_30C3;
+                v = (v | (v << 2)) & 0x1249_2492_4924_9249;
+                v
+            };
+            let c = |a: f64| ((a / cell).max(0.0).min(2_097_151.0)) as u64;
+            let d = x - lo;
+            spread(c(d.x)) | (spread(c(d.y)) << 1) | (spread(c(d.z)) << 2)
+        };
+        let mut order: Vec<usize> = (0..nb).collect();
+        order.sort_by_key(|&b| (morton(&self.bodies.com[b]), b));
+        let old = std::mem::take(&mut self.bodies);
+        let old_sp = std::mem::take(&mut self.spheres);
+        let mut sphere_map = vec![0u32; old_sp.len()];
+        let mut bd = Bodies::default();
+        let mut sp = Spheres::default();
+        bd.sphere_start.push(0);
+        for (new_b, &b) in order.iter().enumerate() {
+            bd.com.push(old.com[b]);
+            bd.vel.push(old.vel[b]);
+            bd.ang_mom.push(old.ang_mom[b]);
+            bd.omega.push(old.omega[b]);
+            bd.orient.push(old.orient[b]);
+            bd.mass.push(old.mass[b]);
+            bd.inv_mass.push(old.inv_mass[b]);
+            bd.inertia.push(old.inertia[b]);
+            bd.inv_inertia.push(old.inv_inertia[b]);
+            bd.force.push(old.force[b]);
+            bd.torque.push(old.torque[b]);
+            bd.applied_force.push(old.applied_force[b]);
+            bd.single.push(old.single[b]);
+            bd.motion.push(old.motion[b]);
+            bd.bounding_radius.push(old.bounding_radius[b]);
+            bd.axis_lever.push(old.axis_lever[b]);
+            bd.id.push(old.id[b]);
+            self.index_of[old.id[b].0 as usize] = new_b as u32;
+            for s in old.spheres(b) {
+                sphere_map[s] = sp.len() as u32;
+                sp.kin.push(old_sp.kin[s]);
+                sp.body.push(new_b as u32);
+                sp.offset.push(old_sp.offset[s]);
+                sp.material.push(old_sp.material[s]);
+            }
+            bd.sphere_start.push(sp.len() as u32);
+        }
+        self.bodies = bd;
+        self.spheres = sp;
+        let pairs: Vec<_> = pairs
+            .iter()
+            .map(|&(a, b, xi)| (sphere_map[a as usize], sphere_map[b as usize], xi))
+            .collect();
+        let walls: Vec<_> = walls
+            .iter()
+            .map(|&(s, w, xi)| (sphere_map[s as usize], w, xi))
+            .collect();
+        self.levels = LevelSet::new(&self.spheres.kin);
+        self.lists
+            .install_history(self.spheres.len(), &self.levels, &pairs, &walls);
+        self.needs_rebuild = true;
+        self.pos_at_build.clear();
+        self.sums.set_blocks(&self.bodies.sphere_start);
+    }
+}
+
+impl World {
+    /// Debug: distribution of partner index distances.
+    #[doc(hidden)]
+    pub fn debug_partner_distance_percentiles(&self) -> Vec<usize> {
+        let l = &self.lists;
+        let mut d: Vec<usize> = Vec::new();
+        for i in 0..l.start.len().saturating_sub(1) {
+            for k in l.start[i] as usize..l.start[i + 1] as usize {
+                d.push((l.pairs.partner[k] as usize).abs_diff(i));
+            }
+        }
+        d.sort();
+        [50, 75, 90, 95, 99].iter().map(|p| d[d.len() * p / 100]).collect()
+    }
+}
+
+impl World {
+    /// Debug: runs the contact pass `n` times on the frozen state; returns seconds per pass.
+    #[doc(hidden)]
+    pub fn debug_time_contact_pass(&mut self, n: usize) -> f64 {
+        let pool = self.pool.clone();
+        pool.install(|| {
+            let mut best = f64::INFINITY;
+            for _ in 0..n {
+                let t = Instant::now();
+                self.contact_forces(0.0);
+                best = best.min(t.elapsed().as_secs_f64());
+            }
+            best
+        })
+    }
+
+    /// Debug: runs the body pass (close+open) `n` times; returns the best seconds per pass.
+    #[doc(hidden)]
+    pub fn debug_time_body_pass(&mut self, n: usize) -> f64 {
+        let pool = self.pool.clone();
+        pool.install(|| {
+            let mut best = f64::INFINITY;
+            for _ in 0..n {
+                let t = Instant::now();
+                let _ = self.body_pass(BodyPass::GATHER);
+                best = best.min(t.elapsed().as_secs_f64());
+            }
+            best
+        })
+    }
+}
+
+impl World {
+    /// Debug: cross-block entries of the last force pass.
+    #[doc(hidden)]
+    pub fn debug_cross_entries(&self) -> usize {
+        self.sums.cross_entries()
+    }
+}

@@ -1,0 +1,38 @@
+//! # lunar-dust
+//!
+//! Predicts the dust a lander throws up when it touches down on the Moon, with a 3-D
+//! discrete-element (DEM) model of the regolith: grains are rigid clumps of spheres, contacts
+//! follow a linear spring–dashpot law with no tension and Coulomb slip (Lu et al., *Spacecraft
+//! Engineering* 2011).
+//!
+//! Layers, each knowing only those above it in this list:
+//! - [`dem`]: the engine (bodies, contacts, walls, integration, checkpoints);
+//! - [`bench`]: the standard throughput benchmark.
+//!
+//! ```
+//! use lunar_dust::dem::{BodyInit, Material, Vec3, Wall, World, WorldParams};
+//!
+//! // One 1 mm grain dropped 2 mm onto a floor under lunar gravity.
+//! let mut world = World::new(WorldParams::default()).unwrap();
+//! let dust = world
+//!     .add_material(Material {
+//!         name: "dust".into(),
+//!         density_kg_per_m3: 2770.0,
+//!         normal_stiffness_n_per_m: 1e5,
+//!         tangential_stiffness_n_per_m: 1e5,
+//!         friction_coefficient: 0.3,
+//!         normal_damping_ratio: 0.7,
+//!         tangential_damping_ratio: 0.0,
+//!     })
+//!     .unwrap();
+//! world.add_wall(Wall::plane("floor", Vec3::zeros(), Vec3::z(), dust)).unwrap();
+//! let grain = world.add_sphere(1e-3, dust, BodyInit::at(Vec3::new(0.0, 0.0, 3e-3))).unwrap();
+//! world.prepare().unwrap();
+//! let steps = (0.2 / world.dt_s()) as u64; // 0.2 s of physical time
+//! world.run(steps).unwrap();
+//! let z = world.position(grain).z;
+//! assert!((z - 1e-3).abs() < 1e-5, "the grain rests on the floor, z = {z}");
+//! ```
+
+pub mod bench;
+pub mod dem;
