@@ -65,7 +65,10 @@ pub fn bed_subset(n: usize) -> DemResult<Vec<Vec3>> {
         .lines()
         .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
         .filter_map(|l| {
-            let v: Vec<f64> = l.split_whitespace().filter_map(|t| t.parse().ok()).collect();
+            let v: Vec<f64> = l
+                .split_whitespace()
+                .filter_map(|t| t.parse().ok())
+                .collect();
             (v.len() >= 3).then(|| Vec3::new(v[0], v[1], v[2]))
         })
         .collect();
@@ -155,12 +158,7 @@ pub fn run_case(n: usize, threads: usize, warm: u64, steps: u64) -> DemResult<Be
         peak_memory_bytes: peak_rss_bytes(),
         world_bytes_per_sphere: w.heap_bytes() as f64 / n as f64,
         dt_s: w.dt_s(),
-        stage_fractions: [
-            f(c.integrate),
-            f(c.neighbor),
-            f(c.contacts),
-            f(c.gather),
-        ],
+        stage_fractions: [f(c.integrate), f(c.neighbor), f(c.contacts), f(c.gather)],
     })
 }
 

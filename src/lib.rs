@@ -36,3 +36,4 @@
 
 pub mod bench;
 pub mod dem;
+pub mod scenario;

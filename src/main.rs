@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 use lunar_dust::bench;
 
 #[derive(Parser)]
-#[command(name = "lunar-dust", version, about = "Predicts the dust a lunar lander raises on touchdown (3-D DEM).")]
+#[command(
+    name = "lunar-dust",
+    version,
+    about = "Predicts the dust a lunar lander raises on touchdown (3-D DEM)."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -55,7 +59,11 @@ fn main() -> Result<()> {
             steps,
             warm,
         } => {
-            let sizes = sizes.unwrap_or(if quick { vec![2000] } else { vec![10_000, 50_000] });
+            let sizes = sizes.unwrap_or(if quick {
+                vec![2000]
+            } else {
+                vec![10_000, 50_000]
+            });
             let threads = threads.unwrap_or(vec![1, 2]);
             let steps = steps.unwrap_or(if quick { 200 } else { 2000 });
             let warm = warm.unwrap_or(if quick { 20 } else { 200 });

@@ -185,29 +185,42 @@ impl World {
             st.index_of.len(),
         ];
         if lens.iter().any(|&l| l != nb) || b.sphere_start.len() != nb + 1 {
-            return Err(DemError::InvalidModel("body arrays differ in length".into()));
+            return Err(DemError::InvalidModel(
+                "body arrays differ in length".into(),
+            ));
         }
         let s = &st.spheres;
         if [s.body.len(), s.offset.len(), s.material.len()]
             .iter()
             .any(|&l| l != ns)
         {
-            return Err(DemError::InvalidModel("sphere arrays differ in length".into()));
+            return Err(DemError::InvalidModel(
+                "sphere arrays differ in length".into(),
+            ));
         }
         if b.sphere_start.first() != Some(&0)
             || b.sphere_start.windows(2).any(|w| w[0] >= w[1])
             || *b.sphere_start.last().unwrap() as usize != ns
         {
-            return Err(DemError::InvalidModel("body sphere ranges are broken".into()));
+            return Err(DemError::InvalidModel(
+                "body sphere ranges are broken".into(),
+            ));
         }
         for (i, &bi) in s.body.iter().enumerate() {
             let bi = bi as usize;
-            if bi >= nb || !(b.sphere_start[bi] as usize..b.sphere_start[bi + 1] as usize).contains(&i) {
-                return Err(DemError::InvalidModel(format!("sphere {i} names a wrong body")));
+            if bi >= nb
+                || !(b.sphere_start[bi] as usize..b.sphere_start[bi + 1] as usize).contains(&i)
+            {
+                return Err(DemError::InvalidModel(format!(
+                    "sphere {i} names a wrong body"
+                )));
             }
         }
         if s.material.iter().any(|&m| m as usize >= st.materials.len())
-            || st.walls.iter().any(|w| w.material as usize >= st.materials.len())
+            || st
+                .walls
+                .iter()
+                .any(|w| w.material as usize >= st.materials.len())
         {
             return Err(DemError::InvalidModel("unknown material id".into()));
         }
@@ -220,21 +233,33 @@ impl World {
             seen[ix] = true;
         }
         let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
-        if s.kin.iter().any(|k| !(k.radius.is_finite() && k.radius > 0.0)) {
-            return Err(DemError::InvalidModel("sphere radius not finite and > 0".into()));
+        if s.kin
+            .iter()
+            .any(|k| !(k.radius.is_finite() && k.radius > 0.0))
+        {
+            return Err(DemError::InvalidModel(
+                "sphere radius not finite and > 0".into(),
+            ));
         }
-        if !(b.com.iter().all(finite) && b.vel.iter().all(finite) && b.ang_mom.iter().all(finite))
-            || !st.time_s.is_finite()
+        if !(b.com.iter().all(finite)
+            && b.vel.iter().all(finite)
+            && b.ang_mom.iter().all(finite)
+            && st.time_s.is_finite())
         {
             return Err(DemError::InvalidModel("non-finite state".into()));
         }
-        if st.pair_history.iter().any(|h| h.0 as usize >= ns || h.1 as usize >= ns)
+        if st
+            .pair_history
+            .iter()
+            .any(|h| h.0 as usize >= ns || h.1 as usize >= ns)
             || st
                 .wall_history
                 .iter()
                 .any(|h| h.0 as usize >= ns || h.1 as usize >= st.walls.len())
         {
-            return Err(DemError::InvalidModel("contact history names unknown spheres".into()));
+            return Err(DemError::InvalidModel(
+                "contact history names unknown spheres".into(),
+            ));
         }
         for m in st.materials.iter() {
             m.validate()?;

@@ -80,15 +80,15 @@ pub fn spring_dashpot<T: Real>(
     if law == NormalDashpot::NoTension {
         fn_mag = fn_mag.max(T::splat(0.0));
     }
-    let vt = v.sub(n.scale(vn));
+    let vt = v - n.scale(vn);
     // Rotate the stored displacement into the current tangent plane, keeping its length:
     // project, then rescale by sqrt(|ξ|² / |ξ_proj|²) (0 when ξ = 0).
     let xi_len2 = xi.dot(xi);
-    let proj = xi.sub(n.scale(xi.dot(n)));
+    let proj = xi - n.scale(xi.dot(n));
     let proj_len2 = proj.dot(proj);
     let rescale = (xi_len2 / proj_len2.max(T::splat(f64::MIN_POSITIVE))).sqrt();
-    let u = proj.scale(rescale).add(vt.scale(dt));
-    let ft_trial = u.scale(-p.ks).sub(vt.scale(p.cs));
+    let u = proj.scale(rescale) + vt.scale(dt);
+    let ft_trial = u.scale(-p.ks) - vt.scale(p.cs);
     let ft2 = ft_trial.dot(ft_trial);
     let limit = p.mu * fn_mag.abs();
     // Coulomb: scale the force to μ·Fn if it exceeds it, and let the spring alone carry it
@@ -97,7 +97,7 @@ pub fn spring_dashpot<T: Real>(
     let scale = T::select(slipping, limit / ft2.sqrt(), T::splat(1.0));
     let ft = ft_trial.scale(scale);
     let xi_new = V3::select(slipping, ft.scale(T::splat(-1.0) / p.ks), u);
-    (n.scale(fn_mag).add(ft), xi_new)
+    (n.scale(fn_mag) + ft, xi_new)
 }
 
 /// [`spring_dashpot`] on one contact with the engine's vector type, updating `xi` in place.

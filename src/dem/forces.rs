@@ -95,9 +95,7 @@ impl BlockScratch {
         // Turn the running ends back into starts.
         let mut start = 0u32;
         for g in self.groups.iter_mut() {
-            let end = g.1;
-            g.1 = start;
-            start = end;
+            std::mem::swap(&mut g.1, &mut start);
         }
         self.groups.push((u32::MAX, start));
     }
@@ -133,12 +131,15 @@ impl SphereSums {
         self.block_body_start.push(0);
         let nb = sphere_start.len().saturating_sub(1);
         for b in 0..nb {
-            if sphere_start[b + 1] - *self.block_start.last().unwrap() >= BLOCK as u32 || b + 1 == nb {
+            if sphere_start[b + 1] - *self.block_start.last().unwrap() >= BLOCK as u32
+                || b + 1 == nb
+            {
                 self.block_start.push(sphere_start[b + 1]);
                 self.block_body_start.push(b as u32 + 1);
             }
         }
-        self.blocks.resize_with(self.block_count(), BlockScratch::default);
+        self.blocks
+            .resize_with(self.block_count(), BlockScratch::default);
         for blk in &mut self.blocks {
             blk.cross.clear();
         }
@@ -228,7 +229,7 @@ fn sphere_pair<T: Real>(
 ) -> [V3<T>; 4] {
     let (kn, ks, mu, cn_coef, cs_coef) = coef;
     let zero = T::splat(0.0);
-    let d = a.pos.sub(b.pos);
+    let d = a.pos - b.pos;
     let dist2 = d.dot(d);
     let dist = dist2.sqrt();
     let apart = dist2.gt(zero);
@@ -237,12 +238,16 @@ fn sphere_pair<T: Real>(
     let overlap = a.radius + b.radius - dist;
     let arm_a = n.scale(-(a.radius - T::splat(0.5) * overlap));
     // Arm of the contact point from the partner's centre.
-    let arm_b = arm_a.add(d);
-    let v_rel = a.vel.add(a.omega.cross(arm_a)).sub(b.vel.add(b.omega.cross(arm_b)));
+    let arm_b = arm_a + d;
+    let v_rel = (a.vel + a.omega.cross(arm_a)) - (b.vel + b.omega.cross(arm_b));
     // Dashpots from the effective mass: c = 2·β·sqrt(k)·sqrt(m_eff).
     let inv_sum = a.inv_mass + b.inv_mass;
     let has_mass = inv_sum.gt(zero);
-    let sqrt_m_eff = T::select(has_mass, T::splat(1.0) / T::select(has_mass, inv_sum, T::splat(1.0)).sqrt(), zero);
+    let sqrt_m_eff = T::select(
+        has_mass,
+        T::splat(1.0) / T::select(has_mass, inv_sum, T::splat(1.0)).sqrt(),
+        zero,
+    );
     let p = LawParams {
         kn,
         ks,
@@ -287,10 +292,36 @@ fn touching_pairs_lanes<const N: usize>(
                 None => inp.materials.pair(inp.material[i], inp.material[j]),
             };
             *row = [
-                ka.pos.x, ka.pos.y, ka.pos.z, ka.radius, ka.vel.x, ka.vel.y, ka.vel.z, ka.omega.x,
-                ka.omega.y, ka.omega.z, ka.inv_mass, kb.pos.x, kb.pos.y, kb.pos.z, kb.radius,
-                kb.vel.x, kb.vel.y, kb.vel.z, kb.omega.x, kb.omega.y, kb.omega.z, kb.inv_mass,
-                x.x, x.y, x.z, p.kn, p.ks, p.mu, p.normal_dashpot_coef, p.tangential_dashpot_coef,
+                ka.pos.x,
+                ka.pos.y,
+                ka.pos.z,
+                ka.radius,
+                ka.vel.x,
+                ka.vel.y,
+                ka.vel.z,
+                ka.omega.x,
+                ka.omega.y,
+                ka.omega.z,
+                ka.inv_mass,
+                kb.pos.x,
+                kb.pos.y,
+                kb.pos.z,
+                kb.radius,
+                kb.vel.x,
+                kb.vel.y,
+                kb.vel.z,
+                kb.omega.x,
+                kb.omega.y,
+                kb.omega.z,
+                kb.inv_mass,
+                x.x,
+                x.y,
+                x.z,
+                p.kn,
+                p.ks,
+                p.mu,
+                p.normal_dashpot_coef,
+                p.tangential_dashpot_coef,
             ];
         }
         let col = |c: usize| {
@@ -374,7 +405,8 @@ fn touching_pairs(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx512f") && std::env::var_os("LD_NO512").is_none() {
+        if std::arch::is_x86_feature_detected!("avx512f") && std::env::var_os("LD_NO512").is_none()
+        {
             // SAFETY: the processor supports AVX-512F.
             return unsafe {
                 touching_pairs_avx512(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
@@ -478,12 +510,31 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                 normal: cn,
                 tangential: cs,
             };
-            let f = contact_force(&n, overlap, &v_rel, &mut slot.xi, p, &dash, inp.dt_s, inp.law);
+            let f = contact_force(
+                &n,
+                overlap,
+                &v_rel,
+                &mut slot.xi,
+                p,
+                &dash,
+                inp.dt_s,
+                inp.law,
+            );
             slot.force = f;
             bf[i - lo] += f;
             bt[i - lo] += arm_a.cross(&f);
         }
-        scratch.group_cross(|sphere| (block_start.partition_point(|&b| b <= sphere) - 1) as u32);
+        // Partners mostly lie in this block's successors: walk forward (or back) from here.
+        scratch.group_cross(|sphere| {
+            let mut t = blk;
+            while (sphere as usize) >= block_start[t + 1] as usize {
+                t += 1;
+            }
+            while (sphere as usize) < block_start[t] as usize {
+                t -= 1;
+            }
+            t as u32
+        });
     };
     if blocks <= 1 {
         if let Some(c) = sums.blocks.first_mut() {

@@ -48,7 +48,12 @@ fn rotate_about_body_axis(q: &mut Quaternion<f64>, pi: &mut Vec3, axis: usize, t
 /// Advances the orientation of a free body over `h` seconds with its world angular momentum
 /// `l` fixed. `inv_inertia` holds the reciprocal principal moments.
 #[inline]
-pub fn free_rotation(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3, h: f64) -> UnitQuaternion<f64> {
+pub fn free_rotation(
+    q: &UnitQuaternion<f64>,
+    l: &Vec3,
+    inv_inertia: &Vec3,
+    h: f64,
+) -> UnitQuaternion<f64> {
     let mut pi = q.inverse_transform_vector(l);
     let mut qq = *q.quaternion();
     let half = 0.5 * h;

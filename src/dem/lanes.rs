@@ -5,7 +5,6 @@
 
 use std::ops::{Add, Div, Mul, Neg, Sub};
 
-
 /// What the contact law needs of its number type.
 pub trait Real:
     Copy
@@ -71,8 +70,8 @@ macro_rules! lanewise {
             #[inline(always)]
             fn $f(self, o: Lanes<N>) -> Lanes<N> {
                 let mut r = [0.0; N];
-                for l in 0..N {
-                    r[l] = self.0[l] $op o.0[l];
+                for (l, x) in r.iter_mut().enumerate() {
+                    *x = self.0[l] $op o.0[l];
                 }
                 Lanes(r)
             }
@@ -105,8 +104,8 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         let mut r = [0.0; N];
-        for l in 0..N {
-            r[l] = f64::max(self.0[l], o.0[l]);
+        for (l, x) in r.iter_mut().enumerate() {
+            *x = f64::max(self.0[l], o.0[l]);
         }
         Lanes(r)
     }
@@ -117,16 +116,16 @@ impl<const N: usize> Real for Lanes<N> {
     #[inline(always)]
     fn gt(self, o: Self) -> [bool; N] {
         let mut r = [false; N];
-        for l in 0..N {
-            r[l] = self.0[l] > o.0[l];
+        for (l, x) in r.iter_mut().enumerate() {
+            *x = self.0[l] > o.0[l];
         }
         r
     }
     #[inline(always)]
     fn select(m: [bool; N], a: Self, b: Self) -> Self {
         let mut r = [0.0; N];
-        for l in 0..N {
-            r[l] = if m[l] { a.0[l] } else { b.0[l] };
+        for (l, x) in r.iter_mut().enumerate() {
+            *x = if m[l] { a.0[l] } else { b.0[l] };
         }
         Lanes(r)
     }
@@ -168,19 +167,29 @@ impl<T: Real> V3<T> {
     pub fn scale(self, s: T) -> Self {
         V3::new(self.x * s, self.y * s, self.z * s)
     }
-    /// `self + o`.
-    #[inline(always)]
-    pub fn add(self, o: Self) -> Self {
-        V3::new(self.x + o.x, self.y + o.y, self.z + o.z)
-    }
-    /// `self - o`.
-    #[inline(always)]
-    pub fn sub(self, o: Self) -> Self {
-        V3::new(self.x - o.x, self.y - o.y, self.z - o.z)
-    }
     /// Lane-wise select.
     #[inline(always)]
     pub fn select(m: T::Mask, a: Self, b: Self) -> Self {
-        V3::new(T::select(m, a.x, b.x), T::select(m, a.y, b.y), T::select(m, a.z, b.z))
+        V3::new(
+            T::select(m, a.x, b.x),
+            T::select(m, a.y, b.y),
+            T::select(m, a.z, b.z),
+        )
+    }
+}
+
+impl<T: Real> Add for V3<T> {
+    type Output = V3<T>;
+    #[inline(always)]
+    fn add(self, o: Self) -> Self {
+        V3::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+
+impl<T: Real> Sub for V3<T> {
+    type Output = V3<T>;
+    #[inline(always)]
+    fn sub(self, o: Self) -> Self {
+        V3::new(self.x - o.x, self.y - o.y, self.z - o.z)
     }
 }

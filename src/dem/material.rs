@@ -47,7 +47,10 @@ impl Material {
         let p = |f: &str| format!("material[{}].{f}", self.name);
         require_positive(p("density_kg_per_m3"), self.density_kg_per_m3)?;
         require_positive(p("normal_stiffness_n_per_m"), self.normal_stiffness_n_per_m)?;
-        require_positive(p("tangential_stiffness_n_per_m"), self.tangential_stiffness_n_per_m)?;
+        require_positive(
+            p("tangential_stiffness_n_per_m"),
+            self.tangential_stiffness_n_per_m,
+        )?;
         require_non_negative(p("friction_coefficient"), self.friction_coefficient)?;
         for (f, b) in [
             ("normal_damping_ratio", self.normal_damping_ratio),
@@ -89,7 +92,10 @@ impl PairParams {
     pub fn mix(a: &Material, b: &Material) -> Self {
         let h = |x: f64, y: f64| 2.0 * x * y / (x + y);
         let kn = h(a.normal_stiffness_n_per_m, b.normal_stiffness_n_per_m);
-        let ks = h(a.tangential_stiffness_n_per_m, b.tangential_stiffness_n_per_m);
+        let ks = h(
+            a.tangential_stiffness_n_per_m,
+            b.tangential_stiffness_n_per_m,
+        );
         let beta_n = 0.5 * (a.normal_damping_ratio + b.normal_damping_ratio);
         let beta_s = 0.5 * (a.tangential_damping_ratio + b.tangential_damping_ratio);
         PairParams {
@@ -110,7 +116,11 @@ impl PairParams {
     pub fn dashpots(&self, inv_m1: f64, inv_m2: f64) -> (f64, f64) {
         let inv_sum = inv_m1 + inv_m2;
         // Two prescribed bodies: no free mass, no dashpot (neither moves under forces).
-        let sqrt_m_eff = if inv_sum > 0.0 { 1.0 / inv_sum.sqrt() } else { 0.0 };
+        let sqrt_m_eff = if inv_sum > 0.0 {
+            1.0 / inv_sum.sqrt()
+        } else {
+            0.0
+        };
         (
             self.normal_dashpot_coef * sqrt_m_eff,
             self.tangential_dashpot_coef * sqrt_m_eff,

@@ -298,7 +298,8 @@ impl ContactLists {
         }
         let mut walls = Vec::new();
         for i in 0..self.wall_start.len().saturating_sub(1) {
-            for w in &self.wall_slots[self.wall_start[i] as usize..self.wall_start[i + 1] as usize] {
+            for w in &self.wall_slots[self.wall_start[i] as usize..self.wall_start[i + 1] as usize]
+            {
                 if w.xi != Vec3::zeros() {
                     walls.push((i as u32, w.wall, w.xi));
                 }

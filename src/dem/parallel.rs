@@ -56,7 +56,9 @@ impl<'a, T> SharedMut<'a, T> {
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn slice(&self, range: std::ops::Range<usize>) -> &mut [T] {
         debug_assert!(range.start <= range.end && range.end <= self.len);
-        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(range.start), range.end - range.start) }
+        unsafe {
+            std::slice::from_raw_parts_mut(self.ptr.add(range.start), range.end - range.start)
+        }
     }
 }
 
@@ -66,7 +68,10 @@ pub fn for_each_index<F: Fn(usize) + Sync + Send>(n: usize, f: F) {
     if n < 2 * MIN_TASK_LEN {
         (0..n).for_each(f);
     } else {
-        (0..n).into_par_iter().with_min_len(MIN_TASK_LEN).for_each(f);
+        (0..n)
+            .into_par_iter()
+            .with_min_len(MIN_TASK_LEN)
+            .for_each(f);
     }
 }
 

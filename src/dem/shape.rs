@@ -213,7 +213,10 @@ impl ClumpTemplate {
             )));
         }
         for (i, s) in self.spheres.iter().enumerate() {
-            require_positive(format!("shape[{}].spheres[{i}].radius", self.name), s.radius)?;
+            require_positive(
+                format!("shape[{}].spheres[{i}].radius", self.name),
+                s.radius,
+            )?;
             for (a, c) in ["x", "y", "z"].iter().zip(s.center) {
                 require_finite(format!("shape[{}].spheres[{i}].center.{a}", self.name), c)?;
             }

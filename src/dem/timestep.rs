@@ -13,12 +13,20 @@
 //!   damping `β = βs·sqrt(m_eff·(1/m1 + 1/m2 + R1²/I1 + R2²/I2))`.
 //! - **Critical step** (as PFC: per body `sqrt(m / Σk)` and `sqrt(I / Σk·R²)`, here with the
 //!   damping correction): a body with `Z` contacts (the design coordination number,
-//!   [`DEFAULT_DESIGN_CONTACTS`]), each of stiffness `k` and dashpot `c = 2β·sqrt(m·k)`, has
-//!   translation `ω² = Z·k/m`, `β_eff = β·sqrt(Z)`, and a rotation about principal axis `a` in
-//!   which every neighbour turns the same way (each contact slips at twice the lever speed)
-//!   `ω² = 2·Z·ks·Ra²/Ia`, `β_eff = βs·sqrt(2·Z·m·Ra²/Ia)`, `Ra` the largest distance of a
-//!   sphere surface from that axis.
-//! - **Default step** = [`DEFAULT_SAFETY`] × critical step.
+//!   [`DEFAULT_DESIGN_CONTACTS`]), each of stiffness `k` and normal dashpot `c = 2βn·sqrt(m·k)`,
+//!   has translation `ω² = Z·k/m`, `β_eff = βn·sqrt(Z)`, and a rotation about principal axis `a`
+//!   in which every neighbour turns the same way (each contact slips at twice the lever speed)
+//!   `ω² = 2·Z·ks·Ra²/Ia`, `Ra` the largest distance of a sphere surface from that axis. The
+//!   tangential dashpots are left out of the rotation mode: they act only while a contact
+//!   sticks, their force is capped by Coulomb slip (during which they are off), so they cannot
+//!   run away. Measured here (800 clumps of the four shapes, R1 0.8–1.2 mm, kn = ks, μ = 0.3,
+//!   βn = 0.7, `t0 = sqrt(m_min/kn)`): with βs = 0.7 the bed settles (kinetic energy below 1e-8 of
+//!   the energy released after 1 s) at every step tried up to the stable bound, 0.19·t0, where
+//!   counting the tangential dashpots (β_eff ≈ 4.9) would have demanded 0.03·t0; with βs = 0
+//!   the same bed settles at 0.3·t0 and blows up at 0.5·t0, although its binary bound is
+//!   0.69·t0: the multi-contact estimate (0.22·t0) is the one that matters.
+//! - **Default step** = [`DEFAULT_SAFETY`] × the smaller of the critical step and the stable
+//!   bound.
 
 use super::Vec3;
 
@@ -72,13 +80,13 @@ pub struct StepEstimate {
     pub stable_bound_s: f64,
     /// What sets the bound.
     pub bound_mode: String,
-    /// Multi-contact critical step, s.
+    /// Multi-contact critical step, s (may exceed the stable bound for lone contacts).
     pub critical_s: f64,
     /// What sets the critical step.
     pub critical_mode: String,
     /// Safety fraction applied.
     pub safety: f64,
-    /// `safety × critical_s`.
+    /// `safety × min(critical_s, stable_bound_s)`.
     pub default_s: f64,
 }
 
@@ -117,17 +125,22 @@ impl StepEstimator {
             .map(|a| b.axis_lever_m[a].powi(2) / b.principal_inertia[a])
             .fold(0.0, f64::max);
         // Binary modes: against a twin (m_eff = m/2) and against a wall (m_eff = m).
-        for (partner, inv_partner, rot_partner) in [("twin", 1.0 / m, rot_inv), ("wall", 0.0, 0.0)] {
+        for (partner, inv_partner, rot_partner) in [("twin", 1.0 / m, rot_inv), ("wall", 0.0, 0.0)]
+        {
             let inv_n = 1.0 / m + inv_partner;
             let m_eff = 1.0 / inv_n;
-            Self::offer(&mut self.bound, mode_step((c.kn * inv_n).sqrt(), c.beta_n), || {
-                format!("normal contact of {label} with a {partner}")
-            });
+            Self::offer(
+                &mut self.bound,
+                mode_step((c.kn * inv_n).sqrt(), c.beta_n),
+                || format!("normal contact of {label} with a {partner}"),
+            );
             let inv_t = inv_n + rot_inv + rot_partner;
             let beta_t = c.beta_s * (m_eff * inv_t).sqrt();
-            Self::offer(&mut self.bound, mode_step((c.ks * inv_t).sqrt(), beta_t), || {
-                format!("tangential contact of {label} with a {partner}")
-            });
+            Self::offer(
+                &mut self.bound,
+                mode_step((c.ks * inv_t).sqrt(), beta_t),
+                || format!("tangential contact of {label} with a {partner}"),
+            );
         }
         let k = c.kn.max(c.ks);
         let beta = c.beta_n.max(c.beta_s);
@@ -140,8 +153,7 @@ impl StepEstimator {
             let lever2 = b.axis_lever_m[a].powi(2);
             let inertia = b.principal_inertia[a];
             let omega = (2.0 * z * c.ks * lever2 / inertia).sqrt();
-            let beta_r = c.beta_s * (2.0 * z * m * lever2 / inertia).sqrt();
-            Self::offer(&mut self.critical, mode_step(omega, beta_r), || {
+            Self::offer(&mut self.critical, mode_step(omega, 0.0), || {
                 format!("rotation of {label} about principal axis {a} with {z} contacts")
             });
         }
@@ -149,14 +161,13 @@ impl StepEstimator {
 
     /// The estimate.
     pub fn finish(self) -> StepEstimate {
-        let critical = self.critical.0.min(self.bound.0);
         StepEstimate {
             stable_bound_s: self.bound.0,
             bound_mode: self.bound.1,
-            critical_s: critical,
+            critical_s: self.critical.0,
             critical_mode: self.critical.1,
             safety: self.safety,
-            default_s: self.safety * critical,
+            default_s: self.safety * self.critical.0.min(self.bound.0),
         }
     }
 }

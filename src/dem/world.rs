@@ -23,7 +23,7 @@ use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
 use super::Vec3;
-use super::body::{BodyId, BodyInit, Bodies, Motion, SphereKin, Spheres};
+use super::body::{Bodies, BodyId, BodyInit, Motion, SphereKin, Spheres};
 use super::contact::NormalDashpot;
 use super::error::{DemError, DemResult, require_finite, require_finite_vec, require_positive};
 use super::forces::{ForceInput, SphereSums, contact_pass};
@@ -264,7 +264,9 @@ impl World {
         if (id as usize) < self.materials.len() {
             Ok(())
         } else {
-            Err(DemError::InvalidModel(format!("{what}: unknown material id {id}")))
+            Err(DemError::InvalidModel(format!(
+                "{what}: unknown material id {id}"
+            )))
         }
     }
 
@@ -289,10 +291,15 @@ impl World {
         let what = format!("body[{}]", self.bodies.len());
         self.check_material(material, &what)?;
         if clump.radii.is_empty() || clump.radii.len() != clump.offsets.len() {
-            return Err(DemError::InvalidModel(format!("{what}: a body needs spheres")));
+            return Err(DemError::InvalidModel(format!(
+                "{what}: a body needs spheres"
+            )));
         }
         require_positive(format!("{what}.mass_kg"), clump.mass_kg)?;
-        for (a, i) in ["x", "y", "z"].iter().zip(clump.principal_inertia_kg_m2.iter()) {
+        for (a, i) in ["x", "y", "z"]
+            .iter()
+            .zip(clump.principal_inertia_kg_m2.iter())
+        {
             require_positive(format!("{what}.principal_inertia_kg_m2.{a}"), *i)?;
         }
         for (k, r) in clump.radii.iter().enumerate() {
@@ -301,7 +308,10 @@ impl World {
         }
         require_finite_vec(&format!("{what}.position_m"), &init.position_m)?;
         require_finite_vec(&format!("{what}.velocity_mps"), &init.velocity_mps)?;
-        require_finite_vec(&format!("{what}.angular_velocity_radps"), &init.angular_velocity_radps)?;
+        require_finite_vec(
+            &format!("{what}.angular_velocity_radps"),
+            &init.angular_velocity_radps,
+        )?;
         let q = init.orientation.quaternion();
         for (c, v) in ["w", "i", "j", "k"].iter().zip([q.w, q.i, q.j, q.k]) {
             require_finite(format!("{what}.orientation.{c}"), v)?;
@@ -309,7 +319,11 @@ impl World {
         let orient = init.orientation * clump.body_to_template;
         let free = init.motion == Motion::Free;
         let inertia = clump.principal_inertia_kg_m2;
-        let inv_inertia = if free { inertia.map(|i| 1.0 / i) } else { Vec3::zeros() };
+        let inv_inertia = if free {
+            inertia.map(|i| 1.0 / i)
+        } else {
+            Vec3::zeros()
+        };
         let ang_mom = if free {
             orient.transform_vector(
                 &orient
@@ -328,7 +342,8 @@ impl World {
         bd.omega.push(init.angular_velocity_radps);
         bd.orient.push(orient);
         bd.mass.push(clump.mass_kg);
-        bd.inv_mass.push(if free { 1.0 / clump.mass_kg } else { 0.0 });
+        bd.inv_mass
+            .push(if free { 1.0 / clump.mass_kg } else { 0.0 });
         bd.inertia.push(inertia);
         bd.inv_inertia.push(inv_inertia);
         bd.force.push(Vec3::zeros());
@@ -393,8 +408,16 @@ impl World {
         let (pairs, walls) = self.lists.export_history();
         self.levels = LevelSet::new(&self.spheres.kin);
         self.lists.install_history(n, &self.levels, &pairs, &walls);
-        let r_min = self.spheres.kin.iter().map(|k| k.radius).fold(f64::INFINITY, f64::min);
-        self.skin_m = self.params.skin_m.unwrap_or(if r_min.is_finite() { 0.2 * r_min } else { 1e-3 });
+        let r_min = self
+            .spheres
+            .kin
+            .iter()
+            .map(|k| k.radius)
+            .fold(f64::INFINITY, f64::min);
+        self.skin_m =
+            self.params
+                .skin_m
+                .unwrap_or(if r_min.is_finite() { 0.2 * r_min } else { 1e-3 });
         let est = self.estimate_time_step();
         self.dt_s = match self.params.time_step {
             TimeStep::Auto => est.default_s,
@@ -612,7 +635,9 @@ impl World {
                     if pass.final_kick {
                         k.vel += f * a_h;
                         k.omega += tq * alpha_h;
-                        if !(k.vel.x + k.vel.y + k.vel.z + k.omega.x + k.omega.y + k.omega.z).is_finite() {
+                        if !(k.vel.x + k.vel.y + k.vel.z + k.omega.x + k.omega.y + k.omega.z)
+                            .is_finite()
+                        {
                             bad.store(true, Ordering::Relaxed);
                         }
                     }
@@ -628,7 +653,11 @@ impl World {
                     k.vel += f * a_h;
                     k.pos += k.vel * dt;
                     k.omega += tq * alpha_h;
-                    let m2 = if have_build { (k.pos - pos_at_build[s]).norm_squared() } else { 0.0 };
+                    let m2 = if have_build {
+                        (k.pos - pos_at_build[s]).norm_squared()
+                    } else {
+                        0.0
+                    };
                     return if m2.is_nan() { f64::INFINITY } else { m2 };
                 }
                 let x = com.get(b);
@@ -645,7 +674,7 @@ impl World {
                         f += *sum_f.get(s);
                         tq += *sum_t.get(s);
                         if !single[b] {
-                            tq += ((*kin.get(s)).pos - *x).cross(sum_f.get(s));
+                            tq += (kin.get(s).pos - *x).cross(sum_f.get(s));
                         }
                     }
                     *force.get(b) = f;
@@ -741,10 +770,17 @@ impl World {
     fn first_non_finite(&self) -> DemError {
         let bd = &self.bodies;
         for b in 0..bd.len() {
+            // A free sphere's state lives in its kinematics record during a run.
+            let k = &self.spheres.kin[bd.sphere_start[b] as usize];
+            let (x, v, l) = if bd.single[b] && bd.motion[b] == Motion::Free {
+                (&k.pos, &k.vel, &k.omega)
+            } else {
+                (&bd.com[b], &bd.vel[b], &bd.ang_mom[b])
+            };
             let checks: [(&'static str, &Vec3); 4] = [
-                ("position", &bd.com[b]),
-                ("velocity", &bd.vel[b]),
-                ("angular momentum", &bd.ang_mom[b]),
+                ("position", x),
+                ("velocity", v),
+                ("angular momentum", l),
                 ("force", &bd.force[b]),
             ];
             for (q, v) in checks {
@@ -831,7 +867,11 @@ impl World {
             self.steps += 1;
             self.counters.steps += 1;
             let last = k + 1 == steps;
-            disp = self.body_pass(if last { BodyPass::CLOSE } else { BodyPass::CLOSE_OPEN })?;
+            disp = self.body_pass(if last {
+                BodyPass::CLOSE
+            } else {
+                BodyPass::CLOSE_OPEN
+            })?;
         }
         Ok(())
     }
@@ -1098,7 +1138,7 @@ impl World {
                 v = (v | (v << 2)) & 0x1249_2492_4924_9249;
                 v
             };
-            let c = |a: f64| ((a / cell).max(0.0).min(2_097_151.0)) as u64;
+            let c = |a: f64| (a / cell).clamp(0.0, 2_097_151.0) as u64;
             let d = x - lo;
             spread(c(d.x)) | (spread(c(d.y)) << 1) | (spread(c(d.z)) << 2)
         };
@@ -1158,57 +1198,11 @@ impl World {
 }
 
 impl World {
-    /// Debug: distribution of partner index distances.
+    /// Test support: forgets every contact's tangential history.
     #[doc(hidden)]
-    pub fn debug_partner_distance_percentiles(&self) -> Vec<usize> {
-        let l = &self.lists;
-        let mut d: Vec<usize> = Vec::new();
-        for i in 0..l.start.len().saturating_sub(1) {
-            for k in l.start[i] as usize..l.start[i + 1] as usize {
-                d.push((l.pairs.partner[k] as usize).abs_diff(i));
-            }
-        }
-        d.sort();
-        [50, 75, 90, 95, 99].iter().map(|p| d[d.len() * p / 100]).collect()
-    }
-}
-
-impl World {
-    /// Debug: runs the contact pass `n` times on the frozen state; returns seconds per pass.
-    #[doc(hidden)]
-    pub fn debug_time_contact_pass(&mut self, n: usize) -> f64 {
-        let pool = self.pool.clone();
-        pool.install(|| {
-            let mut best = f64::INFINITY;
-            for _ in 0..n {
-                let t = Instant::now();
-                self.contact_forces(0.0);
-                best = best.min(t.elapsed().as_secs_f64());
-            }
-            best
-        })
-    }
-
-    /// Debug: runs the body pass (close+open) `n` times; returns the best seconds per pass.
-    #[doc(hidden)]
-    pub fn debug_time_body_pass(&mut self, n: usize) -> f64 {
-        let pool = self.pool.clone();
-        pool.install(|| {
-            let mut best = f64::INFINITY;
-            for _ in 0..n {
-                let t = Instant::now();
-                let _ = self.body_pass(BodyPass::GATHER);
-                best = best.min(t.elapsed().as_secs_f64());
-            }
-            best
-        })
-    }
-}
-
-impl World {
-    /// Debug: cross-block entries of the last force pass.
-    #[doc(hidden)]
-    pub fn debug_cross_entries(&self) -> usize {
-        self.sums.cross_entries()
+    pub fn debug_forget_contact_history(&mut self) {
+        let n = self.spheres.len();
+        self.lists.install_history(n, &self.levels, &[], &[]);
+        self.needs_rebuild = true;
     }
 }

@@ -1,0 +1,87 @@
+//! Checkpoints: a loaded world continues bit-for-bit; a damaged or foreign one is refused.
+
+mod common;
+use common::*;
+use lunar_dust::dem::{DemError, World};
+
+fn state_bits(w: &World) -> Vec<u64> {
+    let b = w.bodies();
+    (0..w.body_count())
+        .flat_map(|i| {
+            b.com[i]
+                .iter()
+                .chain(b.vel[i].iter())
+                .chain(b.ang_mom[i].iter())
+                .map(|c| c.to_bits())
+                .collect::<Vec<_>>()
+        })
+        .collect()
+}
+
+#[test]
+fn a_loaded_checkpoint_continues_bit_for_bit() {
+    let mut w = settling_box(600);
+    w.run(25_000).unwrap();
+    assert!(
+        w.touching_pairs() > 50,
+        "the checkpoint must carry contact history"
+    );
+    let dir = std::env::temp_dir().join(format!("ld_ckpt_{}", std::process::id()));
+    let path = dir.join("bed.ckpt");
+    w.save_checkpoint(&path, 42).unwrap();
+    let mut loaded = World::load_checkpoint(&path, Some(42)).unwrap();
+    assert_eq!(loaded.time_s(), w.time_s());
+    assert_eq!(loaded.steps(), w.steps());
+    w.run(3000).unwrap();
+    loaded.run(3000).unwrap();
+    assert_eq!(state_bits(&w), state_bits(&loaded));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn history_matters_so_the_continuation_test_can_fail() {
+    // Dropping the tangential history (a fresh world with the same bodies) changes the
+    // continuation: the bit-for-bit test above would catch a checkpoint that lost it.
+    let mut w = settling_box(600);
+    w.run(25_000).unwrap();
+    let bytes = w.checkpoint_bytes(0).unwrap();
+    let mut with_history = World::from_checkpoint_bytes(&bytes, None, "mem").unwrap();
+    let mut without = World::from_checkpoint_bytes(&bytes, None, "mem").unwrap();
+    without.debug_forget_contact_history();
+    with_history.run(2000).unwrap();
+    without.run(2000).unwrap();
+    assert_ne!(state_bits(&with_history), state_bits(&without));
+}
+
+#[test]
+fn damaged_truncated_and_foreign_checkpoints_are_refused() {
+    let mut w = settling_box(100);
+    w.run(100).unwrap();
+    let good = w.checkpoint_bytes(7).unwrap();
+    let refused = |bytes: &[u8], fp: Option<u64>| match World::from_checkpoint_bytes(
+        bytes,
+        fp,
+        "test.ckpt",
+    ) {
+        Err(DemError::Checkpoint { path, reason }) => {
+            assert_eq!(path, "test.ckpt");
+            reason
+        }
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(_) => panic!("accepted a bad checkpoint"),
+    };
+    let mut flipped = good.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x40;
+    assert!(refused(&flipped, None).contains("checksum"));
+    assert!(refused(&good[..good.len() - 10], None).contains("truncated"));
+    assert!(refused(&good[..5], None).contains("truncated"));
+    assert!(refused(b"definitely not a checkpoint, just text", None).contains("magic"));
+    assert!(refused(&good, Some(8)).contains("different configuration"));
+    let mut version = good.clone();
+    version[8] = 99;
+    assert!(refused(&version, None).contains("version"));
+    assert!(World::from_checkpoint_bytes(&good, Some(7), "ok").is_ok());
+    let missing = World::load_checkpoint(std::path::Path::new("/nonexistent/dir/x.ckpt"), None);
+    assert!(matches!(missing, Err(DemError::Io { .. })));
+}
