@@ -93,6 +93,10 @@ pub struct Bodies {
     pub axis_lever: Vec<Vec3>,
     /// Stable id of the body at each index.
     pub id: Vec<BodyId>,
+    /// Sleeping (not integrated; see [`super::activity`]).
+    pub asleep: Vec<bool>,
+    /// How long the body has been at rest, s.
+    pub rest_s: Vec<f64>,
 }
 
 impl Bodies {

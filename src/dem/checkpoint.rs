@@ -24,7 +24,7 @@ use super::world::{World, WorldParams};
 
 const MAGIC: &[u8; 8] = b"LDCHKPT\0";
 /// Format version; bump on any change to [`WorldState`].
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 #[derive(Serialize, Deserialize)]
 struct WorldState {
@@ -182,6 +182,8 @@ impl World {
             b.bounding_radius.len(),
             b.axis_lever.len(),
             b.id.len(),
+            b.asleep.len(),
+            b.rest_s.len(),
             st.index_of.len(),
         ];
         if lens.iter().any(|&l| l != nb) || b.sphere_start.len() != nb + 1 {

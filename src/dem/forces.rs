@@ -43,6 +43,13 @@ pub struct ForceInput<'a> {
     pub dt_s: f64,
     /// Normal dashpot variant.
     pub law: NormalDashpot,
+    /// 1 per sphere of a sleeping body.
+    pub asleep: &'a [u8],
+    /// Start of each block's bodies in the awake list (a block without awake bodies, pairs or
+    /// wall contacts is skipped).
+    pub awake_block: &'a [u32],
+    /// Wake thresholds, when sleeping is on.
+    pub wake: Option<super::activity::SleepParams>,
 }
 
 /// A partner's share of a contact force whose partner lies in another block.
@@ -63,6 +70,8 @@ struct BlockScratch {
     /// (target block, first entry in `grouped`), ascending by block, plus an end marker.
     groups: Vec<(u32, u32)>,
     touching: Vec<u32>,
+    /// Sleeping spheres this block's awake spheres struck hard enough to wake.
+    wake: Vec<u32>,
 }
 
 impl BlockScratch {
@@ -148,6 +157,18 @@ impl SphereSums {
     /// Number of blocks.
     pub fn block_count(&self) -> usize {
         self.block_start.len().saturating_sub(1)
+    }
+
+    /// The bodies (indices, ascending, unique) of the sleeping spheres the last pass found
+    /// struck; clears the requests.
+    pub fn take_wake_requests(&mut self, sphere_body: &[u32]) -> Vec<u32> {
+        let mut out: Vec<u32> = Vec::new();
+        for b in &mut self.blocks {
+            out.extend(b.wake.drain(..).map(|s| sphere_body[s as usize]));
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
     }
 
     /// The per-sphere sums (mutable) and a view of the cross buffers, for the body pass.
@@ -442,6 +463,17 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
     let block_task = |blk: usize, scratch: &mut BlockScratch| {
         let (lo, hi) = (block_start[blk] as usize, block_start[blk + 1] as usize);
         let (ps, pe) = (start[lo] as usize, start[hi] as usize);
+        scratch.cross.clear();
+        scratch.groups.clear();
+        scratch.groups.push((u32::MAX, 0));
+        let has_awake = inp
+            .awake_block
+            .get(blk + 1)
+            .is_none_or(|&e| e > inp.awake_block[blk]);
+        if ps == pe && wall_start[lo] == wall_start[hi] && !has_awake {
+            // Nothing here moves or touches anything that moves: its sums are never read.
+            return;
+        }
         // SAFETY: block `blk` alone touches the sums of spheres lo..hi, the pairs they own
         // (ps..pe) and their wall contacts.
         let (bf, bt, xis, touch) = unsafe {
@@ -455,7 +487,6 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
         let walls = unsafe { wall_slots.slice(wall_start[lo] as usize..wall_start[hi] as usize) };
         bf.fill(Vec3::zeros());
         bt.fill(Vec3::zeros());
-        scratch.cross.clear();
         // Phase 1, one flat loop over the block's pairs: which pairs touch (compacted into
         // `touching` without a data-dependent branch); a pair that came apart forgets its
         // history. Only pairs whose state changed write anything.
@@ -471,6 +502,20 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
             let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
             touching[count] = k as u32;
             count += hit as usize;
+            if let Some(w) = &inp.wake {
+                let (i, j) = (owner[k] as usize, partner[k] as usize);
+                if hit && inp.asleep[i] != inp.asleep[j] {
+                    // An awake sphere touching a sleeping one: wake it if it comes fast or
+                    // pushes deep.
+                    let (awake, sleeper) = if inp.asleep[i] == 0 { (i, j) } else { (j, i) };
+                    let overlap = rsum - (dx * dx + dy * dy + dz * dz).sqrt();
+                    let fast = kin[awake].vel.norm_squared() > w.wake_speed_mps * w.wake_speed_mps;
+                    let deep = overlap > w.wake_overlap_fraction * a.radius.min(b.radius);
+                    if fast || deep {
+                        scratch.wake.push(sleeper as u32);
+                    }
+                }
+            }
             if hit as u8 != touch[k - ps] {
                 touch[k - ps] = hit as u8;
                 if !hit {

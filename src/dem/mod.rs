@@ -17,9 +17,11 @@
 //! | [`forces`] | force passes over the lists |
 //! | [`integrate`] | translation and rotation |
 //! | [`timestep`] | stable bound and default step |
+//! | [`activity`] | sleeping and waking |
 //! | [`world`] | the step pipeline |
 //! | [`checkpoint`] | save / load with contact history |
 
+pub mod activity;
 pub mod body;
 pub mod checkpoint;
 pub mod contact;
@@ -39,6 +41,7 @@ pub mod world;
 /// 3-vector of f64 (SI units).
 pub type Vec3 = nalgebra::Vector3<f64>;
 
+pub use activity::SleepParams;
 pub use body::{BodyId, BodyInit, Motion};
 pub use contact::NormalDashpot;
 pub use error::{DemError, DemResult};

@@ -129,6 +129,14 @@ pub struct BuildInput<'a> {
     pub walls: &'a [Wall],
     /// Skin, m.
     pub skin_m: f64,
+    /// 1 for a sphere whose body sleeps: it lists no pairs of its own, and pairs of two
+    /// sleeping spheres are not listed at all.
+    pub asleep: &'a [u8],
+    /// How far an isolated sphere (nothing within its skin) looks for its nearest neighbour, m:
+    /// its clearance, and so how far it may fly before a rebuild, is up to this.
+    pub isolated_search_m: f64,
+    /// Some sphere sleeps (else coarser levels need no search: their spheres own those pairs).
+    pub any_asleep: bool,
 }
 
 /// All contact lists, double-buffered so that a rebuild can carry history over without
@@ -148,34 +156,146 @@ pub struct ContactLists {
     old_wall_start: Vec<u32>,
     old_wall_slots: Vec<WallSlot>,
     counts: Vec<u32>,
+    /// Per sphere: the smallest gap to any sphere or wall it has no listed pair with (at least
+    /// the skin), m. A rebuild is due when some sphere has moved half its clearance.
+    pub clearance: Vec<f64>,
+    frozen: FrozenHistory,
+}
+
+/// Tangential histories of contacts between sleeping bodies, kept out of the lists (nothing
+/// is evaluated between two sleeping bodies) and handed back, once, when one of them wakes.
+#[derive(Clone, Debug, Default)]
+struct FrozenHistory {
+    start: Vec<u32>,
+    partner: Vec<u32>,
+    xi: Vec<Vec3>,
+    used: Vec<bool>,
 }
 
 /// A contact's history in index form: (owner or sphere, partner or wall, ξ).
 pub type HistoryEntry = (u32, u32, Vec3);
 
-impl ContactLists {
-    /// Calls `f(j)` for every sphere `j` that `i` owns a listed pair with, in a fixed order.
+/// The frozen store during a rebuild: entries are read and marked used by the task of the
+/// pair's listed owner.
+struct FrozenView<'a> {
+    start: &'a [u32],
+    partner: &'a [u32],
+    xi: &'a [Vec3],
+    used: SharedMut<'a, bool>,
+}
+
+impl FrozenView<'_> {
+    /// Takes the unused frozen history of pair (i, j), stored under either sphere: ξ on i's
+    /// side.
     #[inline]
-    fn for_each_candidate<F: FnMut(u32)>(i: usize, inp: &BuildInput, levels: &LevelSet, mut f: F) {
+    fn take(&self, i: usize, j: u32) -> Option<Vec3> {
+        let find = |o: usize, p: u32| {
+            if o + 1 >= self.start.len() {
+                return None;
+            }
+            let (s, e) = (self.start[o] as usize, self.start[o + 1] as usize);
+            // SAFETY: a pair is listed under one owner, so one task alone looks at this entry.
+            self.partner[s..e]
+                .binary_search(&p)
+                .ok()
+                .map(|k| s + k)
+                .filter(|&k| !unsafe { *self.used.get(k) })
+        };
+        let (k, x) = match find(i, j) {
+            Some(k) => (k, self.xi[k]),
+            None => {
+                let k = find(j as usize, i as u32)?;
+                (k, -self.xi[k])
+            }
+        };
+        // SAFETY: as above.
+        unsafe { *self.used.get(k) = true };
+        Some(x)
+    }
+}
+
+impl ContactLists {
+    /// Calls `f(j)` for every sphere `j` that `i` owns a listed pair with, in a fixed order, and
+    /// returns the smallest gap to a sphere within the searched boxes that is not within the
+    /// skin (computed only when `extra_reach_m > 0`), and how many spheres are within the skin
+    /// (owned by `i` or not).
+    ///
+    /// Ownership: a pair of two awake spheres belongs to the larger sphere's level, then to the
+    /// lower index; a pair of an awake and a sleeping sphere belongs to the awake one; two
+    /// sleeping spheres have no pair.
+    #[inline]
+    fn for_each_candidate<F: FnMut(u32)>(
+        i: usize,
+        inp: &BuildInput,
+        levels: &LevelSet,
+        extra_reach_m: f64,
+        mut f: F,
+    ) -> (f64, u32) {
+        let mut nearest = f64::INFINITY;
+        let mut near = 0u32;
+        if inp.asleep[i] != 0 {
+            return (nearest, near);
+        }
         let xi = inp.kin[i].pos;
         let ri = inp.kin[i].radius;
         let li = levels.level[i] as usize;
         let bi = inp.body[i];
-        for lb in 0..=li {
-            let reach = ri + levels.max_radius_m[lb] + inp.skin_m;
+        let want_gap = extra_reach_m > 0.0;
+        let top = if inp.any_asleep || want_gap {
+            levels.grids.len()
+        } else {
+            li + 1
+        };
+        for lb in 0..top {
+            let reach = ri + levels.max_radius_m[lb] + inp.skin_m + extra_reach_m;
             let lo = xi - Vec3::repeat(reach);
             let hi = xi + Vec3::repeat(reach);
             levels.grids[lb].for_each_in_box(&lo, &hi, |j| {
                 let ju = j as usize;
-                if (lb == li && ju <= i) || inp.body[ju] == bi {
+                if ju == i || inp.body[ju] == bi {
                     return;
                 }
-                let cut = ri + inp.kin[ju].radius + inp.skin_m;
-                if (xi - inp.kin[ju].pos).norm_squared() < cut * cut {
-                    f(j);
+                let mine = inp.asleep[ju] != 0 || lb < li || (lb == li && ju > i);
+                let rs = ri + inp.kin[ju].radius;
+                let d2 = (xi - inp.kin[ju].pos).norm_squared();
+                let cut = rs + inp.skin_m;
+                if d2 < cut * cut {
+                    near += 1;
+                    if mine {
+                        f(j);
+                    }
+                } else if want_gap {
+                    nearest = nearest.min(d2.sqrt() - rs);
                 }
             });
         }
+        (nearest, near)
+    }
+
+    /// The listed history of pair (i, j) in `old` lists, looked up under either sphere.
+    #[inline]
+    fn old_history(start: &[u32], pairs: &PairArrays, i: usize, j: u32) -> Option<(Vec3, bool)> {
+        let find = |o: usize, p: u32| {
+            let seg = &pairs.partner[start[o] as usize..start[o + 1] as usize];
+            seg.binary_search(&p).ok().map(|k| start[o] as usize + k)
+        };
+        if i + 1 < start.len() {
+            if let Some(k) = find(i, j) {
+                return Some((
+                    pairs.xi[k],
+                    pairs.touching[k] != 0 || pairs.xi[k] != Vec3::zeros(),
+                ));
+            }
+        }
+        if (j as usize) + 1 < start.len() {
+            if let Some(k) = find(j as usize, i as u32) {
+                return Some((
+                    -pairs.xi[k],
+                    pairs.touching[k] != 0 || pairs.xi[k] != Vec3::zeros(),
+                ));
+            }
+        }
+        None
     }
 
     /// Rebuilds every list from current positions, carrying the history over.
@@ -193,16 +313,39 @@ impl ContactLists {
             self.old_start.resize(n + 1, 0);
             self.old_pairs.clear();
         }
-        // Pass 1: count.
+        // Pass 1: count (and the clearance of every awake sphere).
         self.counts.clear();
         self.counts.resize(n, 0);
+        self.clearance.clear();
+        self.clearance.resize(n, f64::INFINITY);
         {
             let counts = SharedMut::new(&mut self.counts);
+            let clearance = SharedMut::new(&mut self.clearance);
             for_each_index(n, |i| {
+                if inp.asleep[i] != 0 {
+                    return;
+                }
                 let mut c = 0u32;
-                Self::for_each_candidate(i, inp, levels, |_| c += 1);
+                let (_, near) = Self::for_each_candidate(i, inp, levels, 0.0, |_| c += 1);
+                // Everything unlisted within the searched boxes is at least a skin away.
+                let mut gap = inp.skin_m;
+                let wall_gap = inp
+                    .walls
+                    .iter()
+                    .map(|w| w.distance(&inp.kin[i].pos).0 - inp.kin[i].radius)
+                    .fold(f64::INFINITY, f64::min);
+                if near == 0 && wall_gap >= inp.skin_m && inp.isolated_search_m > inp.skin_m {
+                    // Nothing near: look further, so that a grain in free flight can fly a long
+                    // way between rebuilds.
+                    let extra = inp.isolated_search_m - inp.skin_m;
+                    gap = Self::for_each_candidate(i, inp, levels, extra, |_| {}).0;
+                    gap = gap.min(inp.isolated_search_m);
+                }
                 // SAFETY: index i is written by task i only.
-                unsafe { *counts.get(i) = c };
+                unsafe {
+                    *counts.get(i) = c;
+                    *clearance.get(i) = gap.min(wall_gap).max(inp.skin_m);
+                }
             });
         }
         self.start.clear();
@@ -215,36 +358,49 @@ impl ContactLists {
         }
         self.pairs.clear();
         self.pairs.resize(acc as usize);
-        // Pass 2: fill, sort, carry history.
+        // Pass 2: fill, sort, carry history (from the old lists, else from the frozen store).
         {
             let owner = SharedMut::new(&mut self.pairs.owner);
             let partner = SharedMut::new(&mut self.pairs.partner);
             let touching = SharedMut::new(&mut self.pairs.touching);
             let xi = SharedMut::new(&mut self.pairs.xi);
+            let FrozenHistory {
+                start: f_start,
+                partner: f_partner,
+                xi: f_xi,
+                used: f_used,
+            } = &mut self.frozen;
+            let frozen = FrozenView {
+                start: f_start,
+                partner: f_partner,
+                xi: f_xi,
+                used: SharedMut::new(f_used),
+            };
             let (start, old_start, old) = (&self.start, &self.old_start, &self.old_pairs);
             for_each_index(n, |i| {
                 let (s, e) = (start[i] as usize, start[i + 1] as usize);
+                if s == e {
+                    return;
+                }
                 // SAFETY: owner i writes only its own segment [start[i], start[i+1]).
                 let (seg, seg_xi, seg_touch) =
                     unsafe { (partner.slice(s..e), xi.slice(s..e), touching.slice(s..e)) };
                 unsafe { owner.slice(s..e) }.fill(i as u32);
                 let mut k = 0;
-                Self::for_each_candidate(i, inp, levels, |j| {
+                Self::for_each_candidate(i, inp, levels, 0.0, |j| {
                     seg[k] = j;
                     k += 1;
                 });
                 seg.sort_unstable();
-                let (os, oe) = (old_start[i] as usize, old_start[i + 1] as usize);
-                let mut o = os;
                 for (k, &j) in seg.iter().enumerate() {
-                    while o < oe && old.partner[o] < j {
-                        o += 1;
-                    }
-                    if o < oe && old.partner[o] == j {
-                        seg_xi[k] = old.xi[o];
+                    if let Some((x, t)) = Self::old_history(old_start, old, i, j) {
+                        seg_xi[k] = x;
                         // A carried history marks the pair as touching: the next force pass
                         // clears both if it is not.
-                        seg_touch[k] = (old.touching[o] != 0 || old.xi[o] != Vec3::zeros()) as u8;
+                        seg_touch[k] = t as u8;
+                    } else if let Some(x) = frozen.take(i, j) {
+                        seg_xi[k] = x;
+                        seg_touch[k] = 1;
                     }
                 }
             });
@@ -268,6 +424,10 @@ impl ContactLists {
         for i in 0..n {
             let old = &self.old_wall_slots
                 [self.old_wall_start[i] as usize..self.old_wall_start[i + 1] as usize];
+            if inp.asleep[i] != 0 {
+                self.wall_start.push(self.wall_slots.len() as u32);
+                continue;
+            }
             for (w, wall) in inp.walls.iter().enumerate() {
                 let (d, _) = wall.distance(&inp.kin[i].pos);
                 if d < inp.kin[i].radius + inp.skin_m {
@@ -286,9 +446,18 @@ impl ContactLists {
         }
     }
 
-    /// Non-zero tangential histories, as (owner, partner, ξ) and (sphere, wall, ξ).
+    /// Non-zero tangential histories, as (owner, partner, ξ) and (sphere, wall, ξ), frozen ones
+    /// included.
     pub fn export_history(&self) -> (Vec<HistoryEntry>, Vec<HistoryEntry>) {
         let mut pairs = Vec::new();
+        let f = &self.frozen;
+        for i in 0..f.start.len().saturating_sub(1) {
+            for k in f.start[i] as usize..f.start[i + 1] as usize {
+                if !f.used[k] {
+                    pairs.push((i as u32, f.partner[k], f.xi[k]));
+                }
+            }
+        }
         for i in 0..self.start.len().saturating_sub(1) {
             for k in self.start[i] as usize..self.start[i + 1] as usize {
                 if self.pairs.xi[k] != Vec3::zeros() {
@@ -318,6 +487,7 @@ impl ContactLists {
         pairs: &[HistoryEntry],
         walls: &[HistoryEntry],
     ) {
+        self.frozen = FrozenHistory::default();
         let mut ordered: Vec<HistoryEntry> = pairs
             .iter()
             .map(|&(a, b, xi)| {
@@ -358,6 +528,47 @@ impl ContactLists {
         }
     }
 
+    /// Moves the histories of the listed pairs whose spheres both sleep into the frozen store,
+    /// where they wait until one of the two wakes. Call after putting bodies to
+    /// sleep and before the next rebuild.
+    pub fn freeze_sleeping_pairs(&mut self, n_spheres: usize, asleep: &[u8]) {
+        // Entries still waiting in the store stay; listed pairs of two sleepers join them (a
+        // pair is never in both: taking a frozen entry marks it used).
+        let mut entries: Vec<HistoryEntry> = Vec::new();
+        let f = &self.frozen;
+        for i in 0..f.start.len().saturating_sub(1) {
+            for k in f.start[i] as usize..f.start[i + 1] as usize {
+                if !f.used[k] {
+                    entries.push((i as u32, f.partner[k], f.xi[k]));
+                }
+            }
+        }
+        for i in 0..self.start.len().saturating_sub(1) {
+            for k in self.start[i] as usize..self.start[i + 1] as usize {
+                let j = self.pairs.partner[k];
+                if asleep[i] != 0 && asleep[j as usize] != 0 && self.pairs.xi[k] != Vec3::zeros() {
+                    entries.push((i as u32, j, self.pairs.xi[k]));
+                }
+            }
+        }
+        entries.sort_by_key(|e| (e.0, e.1));
+        let f = &mut self.frozen;
+        f.start.clear();
+        f.start.resize(n_spheres + 1, 0);
+        f.partner.clear();
+        f.xi.clear();
+        for &(o, p, xi) in &entries {
+            f.start[o as usize + 1] += 1;
+            f.partner.push(p);
+            f.xi.push(xi);
+        }
+        for i in 0..n_spheres {
+            f.start[i + 1] += f.start[i];
+        }
+        f.used.clear();
+        f.used.resize(entries.len(), false);
+    }
+
     /// Number of listed sphere pairs.
     pub fn pair_count(&self) -> usize {
         self.pairs.len()
@@ -372,5 +583,7 @@ impl ContactLists {
             + self.old_pairs.heap_bytes()
             + (self.wall_slots.capacity() + self.old_wall_slots.capacity()) * size_of::<WallSlot>()
             + (self.wall_start.capacity() + self.old_wall_start.capacity()) * size_of::<u32>()
+            + self.clearance.capacity() * size_of::<f64>()
+            + self.frozen.partner.capacity() * (4 + size_of::<Vec3>() + 1)
     }
 }

@@ -23,6 +23,7 @@ use nalgebra::UnitQuaternion;
 use serde::{Deserialize, Serialize};
 
 use super::Vec3;
+use super::activity::SleepParams;
 use super::body::{Bodies, BodyId, BodyInit, Motion, SphereKin, Spheres};
 use super::contact::NormalDashpot;
 use super::error::{DemError, DemResult, require_finite, require_finite_vec, require_positive};
@@ -64,6 +65,12 @@ pub struct WorldParams {
     pub design_contacts: f64,
     /// Safety fraction of the critical step.
     pub safety: f64,
+    /// Sleeping of bodies at rest (off by default).
+    pub sleep: SleepParams,
+    /// How far a sphere with nothing within its skin looks for its nearest neighbour, m
+    /// (`None`: the finest level's cell); it may fly half that far between
+    /// neighbour rebuilds.
+    pub isolated_search_m: Option<f64>,
 }
 
 impl Default for WorldParams {
@@ -75,6 +82,8 @@ impl Default for WorldParams {
             skin_m: None,
             design_contacts: DEFAULT_DESIGN_CONTACTS,
             safety: DEFAULT_SAFETY,
+            sleep: SleepParams::default(),
+            isolated_search_m: None,
         }
     }
 }
@@ -90,6 +99,10 @@ impl WorldParams {
             require_positive("skin_m", s)?;
         }
         require_positive("design_contacts", self.design_contacts)?;
+        self.sleep.validate()?;
+        if let Some(s) = self.isolated_search_m {
+            require_positive("isolated_search_m", s)?;
+        }
         if !(self.safety > 0.0 && self.safety <= 1.0) {
             return Err(DemError::InvalidParameter {
                 name: "safety".into(),
@@ -183,6 +196,17 @@ pub struct World {
     pub(crate) forces_valid: bool,
     /// The body arrays changed since the sphere kinematics were derived from them.
     kin_stale: bool,
+    /// Awake bodies, ascending.
+    awake: Vec<u32>,
+    /// Start of each force block's bodies in `awake`.
+    awake_block: Vec<u32>,
+    /// 1 per sphere of a sleeping body.
+    sphere_asleep: Vec<u8>,
+    /// Sleep states changed: the awake lists need rebuilding.
+    activity_dirty: bool,
+    /// Bodies fell asleep since the last neighbour build: freeze their pair histories first.
+    fell_asleep: bool,
+    isolated_search_m: f64,
     counters: Counters,
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
@@ -223,6 +247,12 @@ impl World {
             needs_rebuild: true,
             forces_valid: false,
             kin_stale: false,
+            awake: Vec::new(),
+            awake_block: Vec::new(),
+            sphere_asleep: Vec::new(),
+            activity_dirty: true,
+            fell_asleep: false,
+            isolated_search_m: 0.0,
             counters: Counters::default(),
             pool: build_pool(threads)?,
             threads,
@@ -365,6 +395,8 @@ impl World {
         }
         bd.axis_lever.push(lever);
         bd.id.push(id);
+        bd.asleep.push(false);
+        bd.rest_s.push(0.0);
         for (o, r) in clump.offsets.iter().zip(&clump.radii) {
             let arm = orient.transform_vector(o);
             self.spheres.kin.push(SphereKin {
@@ -442,6 +474,12 @@ impl World {
         }
         self.estimate = Some(est);
         self.sums.set_blocks(&self.bodies.sphere_start);
+        let finest = self.levels.max_radius_m.first().copied().unwrap_or(1e-3);
+        self.isolated_search_m = self
+            .params
+            .isolated_search_m
+            .unwrap_or(2.0 * finest + self.skin_m);
+        self.activity_dirty = true;
         self.structure_dirty = false;
         self.needs_rebuild = true;
         Ok(())
@@ -525,11 +563,20 @@ impl World {
             body: &self.spheres.body,
             walls: &self.walls,
             skin_m: self.skin_m,
+            asleep: &self.sphere_asleep,
+            isolated_search_m: self.isolated_search_m,
+            any_asleep: self.sphere_asleep.contains(&1),
         }
     }
 
     fn rebuild_lists(&mut self) {
         let t = Instant::now();
+        self.refresh_activity();
+        if self.fell_asleep {
+            let n = self.spheres.len();
+            self.lists.freeze_sleeping_pairs(n, &self.sphere_asleep);
+            self.fell_asleep = false;
+        }
         let mut lists = std::mem::take(&mut self.lists);
         let mut levels = std::mem::take(&mut self.levels);
         lists.rebuild(&self.build_input(), &mut levels);
@@ -556,6 +603,9 @@ impl World {
             walls: &self.walls,
             dt_s: history_dt_s,
             law: self.params.normal_dashpot,
+            asleep: &self.sphere_asleep,
+            awake_block: &self.awake_block,
+            wake: self.params.sleep.enabled.then_some(self.params.sleep),
         };
         contact_pass(&mut self.lists, &mut self.sums, &inp);
         for f in self.wall_force.iter_mut() {
@@ -582,8 +632,105 @@ impl World {
         }
     }
 
-    /// One pass over the bodies doing the parts of a step given by `pass`; returns the largest
-    /// sphere displacement since the last neighbour build (when the pass drifts), m.
+    /// Rebuilds the awake list, its split into force blocks, and the per-sphere sleep flags.
+    fn refresh_activity(&mut self) {
+        if !self.activity_dirty {
+            return;
+        }
+        let bd = &self.bodies;
+        self.awake.clear();
+        self.awake
+            .extend((0..bd.len() as u32).filter(|&b| !bd.asleep[b as usize]));
+        let nblocks = self.sums.block_count();
+        self.awake_block.clear();
+        let mut k = 0usize;
+        for blk in 0..=nblocks {
+            let first_body = if blk < nblocks {
+                self.sums.block_body_start[blk]
+            } else {
+                u32::MAX
+            };
+            while k < self.awake.len() && self.awake[k] < first_body {
+                k += 1;
+            }
+            self.awake_block.push(k as u32);
+        }
+        self.sphere_asleep.clear();
+        self.sphere_asleep.resize(self.spheres.len(), 0);
+        for b in 0..bd.len() {
+            if bd.asleep[b] {
+                for s in bd.spheres(b) {
+                    self.sphere_asleep[s] = 1;
+                }
+            }
+        }
+        self.activity_dirty = false;
+    }
+
+    /// Puts bodies to sleep (zeroing their velocities) or wakes them.
+    fn set_asleep_indices(&mut self, bodies: &[u32], asleep: bool) {
+        for &b in bodies {
+            let b = b as usize;
+            if self.bodies.motion[b] != Motion::Free || self.bodies.asleep[b] == asleep {
+                continue;
+            }
+            let bd = &mut self.bodies;
+            bd.asleep[b] = asleep;
+            bd.rest_s[b] = 0.0;
+            if asleep {
+                // A sphere's state lives in its kinematics record during a run: sync first.
+                if bd.single[b] {
+                    bd.com[b] = self.spheres.kin[bd.sphere_start[b] as usize].pos;
+                }
+                bd.vel[b] = Vec3::zeros();
+                bd.omega[b] = Vec3::zeros();
+                bd.ang_mom[b] = Vec3::zeros();
+                for s in bd.spheres(b) {
+                    self.spheres.kin[s].vel = Vec3::zeros();
+                    self.spheres.kin[s].omega = Vec3::zeros();
+                }
+                self.fell_asleep = true;
+            } else {
+                self.needs_rebuild = true;
+            }
+        }
+        self.activity_dirty = true;
+    }
+
+    /// Wakes the sleeping bodies that the last force pass found struck by awake ones.
+    fn apply_wake_requests(&mut self) {
+        let woken = self.sums.take_wake_requests(&self.spheres.body);
+        if !woken.is_empty() {
+            self.set_asleep_indices(&woken, false);
+        }
+    }
+
+    /// Puts every free body to sleep (a settled bed before something hits it). Bodies added
+    /// later start awake.
+    pub fn sleep_all(&mut self) {
+        let all: Vec<u32> = (0..self.bodies.len() as u32).collect();
+        self.set_asleep_indices(&all, true);
+    }
+
+    /// Wakes or puts to sleep one body.
+    pub fn set_asleep(&mut self, id: BodyId, asleep: bool) {
+        let b = self.index(id) as u32;
+        self.set_asleep_indices(&[b], asleep);
+    }
+
+    /// True if the body sleeps.
+    pub fn is_asleep(&self, id: BodyId) -> bool {
+        self.bodies.asleep[self.index(id)]
+    }
+
+    /// Number of awake bodies.
+    pub fn awake_count(&self) -> usize {
+        self.bodies.asleep.iter().filter(|a| !**a).count()
+    }
+
+    /// One pass over the awake bodies doing the parts of a step given by `pass`; when it
+    /// drifts, returns how far past the rebuild trigger the worst sphere is: the largest
+    /// `|x − x_build| − clearance/2` (negative while no rebuild is due), m.
     fn body_pass(&mut self, pass: BodyPass) -> DemResult<f64> {
         let t = Instant::now();
         let dt = self.dt_s;
@@ -596,7 +743,12 @@ impl World {
         let sum_f = SharedMut::new(sum_force);
         let sum_t = SharedMut::new(sum_torque);
         let pos_at_build = &self.pos_at_build;
-        let have_build = pos_at_build.len() == sp.len();
+        let clearance = &self.lists.clearance;
+        let have_build = pos_at_build.len() == sp.len() && clearance.len() == sp.len();
+        let sleep = self.params.sleep;
+        let rest_s = SharedMut::new(&mut bd.rest_s);
+        let (awake, awake_block) = (&self.awake, &self.awake_block);
+        let bounding = &bd.bounding_radius;
         let com = SharedMut::new(&mut bd.com);
         let vel = SharedMut::new(&mut bd.vel);
         let ang_mom = SharedMut::new(&mut bd.ang_mom);
@@ -653,12 +805,16 @@ impl World {
                     k.vel += f * a_h;
                     k.pos += k.vel * dt;
                     k.omega += tq * alpha_h;
-                    let m2 = if have_build {
-                        (k.pos - pos_at_build[s]).norm_squared()
+                    let excess = if have_build {
+                        (k.pos - pos_at_build[s]).norm() - 0.5 * clearance[s]
                     } else {
-                        0.0
+                        f64::NEG_INFINITY
                     };
-                    return if m2.is_nan() { f64::INFINITY } else { m2 };
+                    return if excess.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        excess
+                    };
                 }
                 let x = com.get(b);
                 let v = vel.get(b);
@@ -693,9 +849,17 @@ impl World {
                     if !(v.x + v.y + v.z + l.x + l.y + l.z).is_finite() {
                         bad.store(true, Ordering::Relaxed);
                     }
+                    if sleep.enabled {
+                        let w = angular_velocity(q, l, &inv_inertia[b]);
+                        let slow = v.norm_squared() < sleep.sleep_speed_mps.powi(2)
+                            && w.norm_squared() * bounding[b].powi(2)
+                                < sleep.sleep_speed_mps.powi(2);
+                        let r = rest_s.get(b);
+                        *r = if slow { *r + dt } else { 0.0 };
+                    }
                 }
                 if !pass.drift {
-                    return 0.0;
+                    return f64::NEG_INFINITY;
                 }
                 match motion[b] {
                     Motion::Free => {
@@ -717,7 +881,7 @@ impl World {
                     }
                 }
                 let w = *omega.get(b);
-                let mut m2 = 0.0f64;
+                let mut excess = f64::NEG_INFINITY;
                 if single[b] {
                     let s = range.start;
                     let k = kin.get(s);
@@ -725,7 +889,7 @@ impl World {
                     k.vel = *v;
                     k.omega = w;
                     if have_build {
-                        m2 = (*x - pos_at_build[s]).norm_squared();
+                        excess = (*x - pos_at_build[s]).norm() - 0.5 * clearance[s];
                     }
                 } else {
                     let rot = q.to_rotation_matrix();
@@ -736,35 +900,60 @@ impl World {
                         k.vel = *v + w.cross(&arm);
                         k.omega = w;
                         if have_build {
-                            m2 = m2.max((k.pos - pos_at_build[s]).norm_squared());
+                            excess =
+                                excess.max((k.pos - pos_at_build[s]).norm() - 0.5 * clearance[s]);
                         }
                     }
                 }
-                if m2.is_nan() { f64::INFINITY } else { m2 }
+                if excess.is_nan() {
+                    f64::INFINITY
+                } else {
+                    excess
+                }
             }
         };
         let block_task = |blk: usize| -> f64 {
+            let bodies = &awake[awake_block[blk] as usize..awake_block[blk + 1] as usize];
+            if bodies.is_empty() {
+                return f64::NEG_INFINITY;
+            }
             if pass.gather {
                 let r = cross.spheres(blk);
                 // SAFETY: block blk alone touches the sums of its spheres.
                 unsafe { cross.apply(blk, sum_f.slice(r.clone()), sum_t.slice(r)) };
             }
-            cross.bodies(blk).map(body_step).fold(0.0, f64::max)
+            bodies
+                .iter()
+                .map(|&b| body_step(b as usize))
+                .fold(f64::NEG_INFINITY, f64::max)
         };
         let nblocks = cross.block_count();
-        let max2 = if nblocks <= 1 {
-            (0..nblocks).map(block_task).fold(0.0, f64::max)
+        let excess = if nblocks <= 1 || awake.len() < 2 * super::parallel::MIN_TASK_LEN {
+            (0..nblocks)
+                .map(block_task)
+                .fold(f64::NEG_INFINITY, f64::max)
         } else {
             (0..nblocks)
                 .into_par_iter()
                 .map(block_task)
-                .reduce(|| 0.0, f64::max)
+                .reduce(|| f64::NEG_INFINITY, f64::max)
         };
         self.counters.integrate += t.elapsed();
         if bad.load(Ordering::Relaxed) {
             return Err(self.first_non_finite());
         }
-        Ok(max2.sqrt())
+        if sleep.enabled && pass.final_kick {
+            let tired: Vec<u32> = self
+                .awake
+                .iter()
+                .copied()
+                .filter(|&b| self.bodies.rest_s[b as usize] >= sleep.sleep_after_s)
+                .collect();
+            if !tired.is_empty() {
+                self.set_asleep_indices(&tired, true);
+            }
+        }
+        Ok(excess)
     }
 
     fn first_non_finite(&self) -> DemError {
@@ -848,10 +1037,12 @@ impl World {
                 self.rebuild_lists();
             }
             self.contact_forces(0.0);
+            self.refresh_activity();
             self.body_pass(BodyPass::GATHER)?;
             self.forces_valid = true;
         }
-        let mut disp = self.body_pass(BodyPass::OPEN)?;
+        self.refresh_activity();
+        let mut excess = self.body_pass(BodyPass::OPEN)?;
         for k in 0..steps {
             let mut wall_speed: f64 = 0.0;
             for w in &mut self.walls {
@@ -859,7 +1050,7 @@ impl World {
                 wall_speed = wall_speed.max(w.velocity_mps.norm());
             }
             self.wall_travel_m += wall_speed * self.dt_s;
-            if self.needs_rebuild || disp + self.wall_travel_m > 0.5 * self.skin_m {
+            if self.needs_rebuild || excess + self.wall_travel_m > 0.0 {
                 self.rebuild_lists();
             }
             self.contact_forces(self.dt_s);
@@ -867,7 +1058,9 @@ impl World {
             self.steps += 1;
             self.counters.steps += 1;
             let last = k + 1 == steps;
-            disp = self.body_pass(if last {
+            self.apply_wake_requests();
+            self.refresh_activity();
+            excess = self.body_pass(if last {
                 BodyPass::CLOSE
             } else {
                 BodyPass::CLOSE_OPEN
@@ -1168,6 +1361,8 @@ impl World {
             bd.bounding_radius.push(old.bounding_radius[b]);
             bd.axis_lever.push(old.axis_lever[b]);
             bd.id.push(old.id[b]);
+            bd.asleep.push(old.asleep[b]);
+            bd.rest_s.push(old.rest_s[b]);
             self.index_of[old.id[b].0 as usize] = new_b as u32;
             for s in old.spheres(b) {
                 sphere_map[s] = sp.len() as u32;
