@@ -35,5 +35,10 @@
 //! ```
 
 pub mod bench;
+pub mod config;
 pub mod dem;
+pub mod plot;
+pub mod predict;
+pub mod report;
 pub mod scenario;
+pub mod stats;

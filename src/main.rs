@@ -1,9 +1,18 @@
-//! `lunar-dust`: command-line front end.
+//! `lunar-dust`: command-line front end over the library's predictor and engine.
 
-use anyhow::Result;
-use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::sync::Mutex;
+
+use anyhow::{Context, Result, bail};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
 
 use lunar_dust::bench;
+use lunar_dust::config::LandingConfig;
+use lunar_dust::plot::{self, Series};
+use lunar_dust::predict::{Overrides, Prediction, Predictor, Progress, Touchdown};
+use lunar_dust::report;
+use lunar_dust::scenario::bed::BedProgress;
 
 #[derive(Parser)]
 #[command(
@@ -16,9 +25,69 @@ struct Cli {
     command: Command,
 }
 
+#[derive(Args, Clone)]
+struct TouchdownArgs {
+    /// Touchdown speed, m/s (default: the config's).
+    #[arg(long)]
+    speed_mps: Option<f64>,
+    /// Angle of the velocity from the downward vertical, degrees.
+    #[arg(long)]
+    angle_deg: Option<f64>,
+    /// Azimuth of the velocity's horizontal part, degrees from +x.
+    #[arg(long)]
+    azimuth_deg: Option<f64>,
+    /// Disc attitude quaternion w,x,y,z (default: the config's, horizontal).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        num_args = 4,
+        allow_negative_numbers = true
+    )]
+    attitude: Option<Vec<f64>>,
+    /// Dust contact stiffness, N/m (normal and tangential).
+    #[arg(long)]
+    dust_stiffness: Option<f64>,
+}
+
 #[derive(Subcommand)]
 enum Command {
-    /// Throughput benchmark on the standard "settle" problem (see ../shared/bench/README.md).
+    /// Predicts the dust raised by one touchdown.
+    Predict {
+        /// Landing configuration (YAML).
+        #[arg(long, default_value = "config/paper_disc.yaml")]
+        config: PathBuf,
+        #[command(flatten)]
+        touchdown: TouchdownArgs,
+        /// Write prediction.json, CSV series and PNG plots here.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Print the prediction as JSON on stdout instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Runs a grid of touchdowns on one settled bed and compares them.
+    Sweep {
+        /// Landing configuration (YAML).
+        #[arg(long, default_value = "config/paper_disc.yaml")]
+        config: PathBuf,
+        /// Touchdown speeds, m/s.
+        #[arg(long, value_delimiter = ',', default_value = "2")]
+        speeds: Vec<f64>,
+        /// Velocity angles from vertical, degrees.
+        #[arg(long, value_delimiter = ',', default_value = "0")]
+        angles: Vec<f64>,
+        /// Dust stiffnesses, N/m (default: the config's).
+        #[arg(long = "dust-stiffness", value_delimiter = ',')]
+        stiffness: Option<Vec<f64>>,
+        /// Output directory (sweep.csv, overlaid plots, one folder per case).
+        #[arg(long, default_value = "sweep-out")]
+        out: PathBuf,
+        /// Cases run at once (default: one per core).
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// Throughput benchmark on the standard "settle" problem (see ../shared/bench/README.md);
+    /// with --predict, the wall time of the base-case prediction on a cached bed.
     Bench {
         /// A small version that runs in a few seconds (2 000 spheres, 200 timed steps).
         #[arg(long)]
@@ -38,7 +107,119 @@ enum Command {
         /// Untimed warm-up steps (default 200).
         #[arg(long)]
         warm: Option<u64>,
+        /// Time the base-case prediction instead (config below; the bed is built first if it
+        /// is not cached, and that build is not timed).
+        #[arg(long)]
+        predict: bool,
+        /// Configuration for --predict.
+        #[arg(long, default_value = "config/paper_disc.yaml")]
+        config: PathBuf,
+        /// Predictions timed with --predict.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
     },
+}
+
+fn bar(len: u64, msg: &str) -> ProgressBar {
+    let b = ProgressBar::new(len);
+    b.set_style(
+        ProgressStyle::with_template(
+            "{msg:>24} [{bar:40}] {percent:>3}% {elapsed_precise} {wide_msg}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    b.set_message(msg.to_string());
+    b
+}
+
+/// Progress bars on stderr for bed building and the landing.
+struct Bars {
+    bed: Option<ProgressBar>,
+    landing: Option<ProgressBar>,
+    quiet: bool,
+}
+
+impl Bars {
+    fn new(quiet: bool) -> Self {
+        Bars {
+            bed: None,
+            landing: None,
+            quiet,
+        }
+    }
+
+    fn update(&mut self, p: Progress) {
+        if self.quiet {
+            return;
+        }
+        match p {
+            Progress::Bed(BedProgress::Cached(path)) => {
+                eprintln!("using the settled bed cached at {}", path.display());
+            }
+            Progress::Bed(BedProgress::Building { grains, spheres }) => {
+                eprintln!(
+                    "building the settled bed ({grains} grains, {spheres} spheres): done once per configuration, then cached"
+                );
+                self.bed = Some(bar(1000, "settling bed"));
+            }
+            Progress::Bed(BedProgress::Settling {
+                time_s,
+                over_threshold,
+                max_time_s,
+                awake,
+            }) => {
+                if let Some(b) = &self.bed {
+                    b.set_position((1000.0 * time_s / max_time_s) as u64);
+                    b.set_message(format!("settling bed t={time_s:.3}s KE/threshold={over_threshold:.1e} awake={awake}"));
+                }
+            }
+            Progress::Bed(BedProgress::Saved(path)) => {
+                if let Some(b) = self.bed.take() {
+                    b.finish_and_clear();
+                }
+                eprintln!("settled bed cached at {}", path.display());
+            }
+            Progress::Landing {
+                time_s,
+                horizon_s,
+                levitated,
+                awake,
+                ..
+            } => {
+                let b = self.landing.get_or_insert_with(|| bar(1000, "landing"));
+                b.set_position((1000.0 * time_s / horizon_s) as u64);
+                b.set_message(format!(
+                    "t={time_s:.3}s levitated={levitated} awake={awake}"
+                ));
+            }
+        }
+    }
+
+    fn finish(&mut self) {
+        for b in [self.bed.take(), self.landing.take()].into_iter().flatten() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+fn touchdown(cfg: &LandingConfig, a: &TouchdownArgs) -> Result<Touchdown> {
+    let t = &cfg.touchdown;
+    let attitude = match &a.attitude {
+        Some(v) if v.len() == 4 => [v[0], v[1], v[2], v[3]],
+        Some(v) => bail!("--attitude needs four numbers w,x,y,z, got {}", v.len()),
+        None => t.attitude_wxyz,
+    };
+    Ok(Touchdown::from_speed_angle(
+        a.speed_mps.unwrap_or(t.speed_mps),
+        a.angle_deg.unwrap_or(t.angle_deg),
+        a.azimuth_deg.unwrap_or(t.azimuth_deg),
+        attitude,
+    ))
+}
+
+fn load(config: &PathBuf) -> Result<LandingConfig> {
+    Ok(LandingConfig::load(config)?)
 }
 
 fn main() -> Result<()> {
@@ -46,11 +227,47 @@ fn main() -> Result<()> {
         .with_writer(std::io::stderr)
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
         )
         .init();
     let cli = Cli::parse();
     match cli.command {
+        Command::Predict {
+            config,
+            touchdown: args,
+            out,
+            json,
+        } => {
+            let cfg = load(&config)?;
+            let td = touchdown(&cfg, &args)?;
+            td.validate(&cfg.touchdown)?;
+            let mut bars = Bars::new(false);
+            let predictor = Predictor::new(cfg, &mut |p| bars.update(p))?;
+            let overrides = Overrides {
+                dust_stiffness_n_per_m: args.dust_stiffness,
+            };
+            let p = predictor.predict(&td, &overrides, &mut |p| bars.update(p))?;
+            bars.finish();
+            if json {
+                println!("{}", serde_json::to_string_pretty(&p)?);
+            } else {
+                println!("lunar-dust prediction ({})", config.display());
+                print!("{}", report::summary(&p));
+            }
+            if let Some(dir) = out {
+                report::write_prediction(&dir, &p, &label(&p))
+                    .with_context(|| format!("writing {}", dir.display()))?;
+                eprintln!("wrote {}", dir.display());
+            }
+        }
+        Command::Sweep {
+            config,
+            speeds,
+            angles,
+            stiffness,
+            out,
+            jobs,
+        } => sweep(&config, &speeds, &angles, stiffness, &out, jobs)?,
         Command::Bench {
             quick,
             json,
@@ -58,7 +275,13 @@ fn main() -> Result<()> {
             threads,
             steps,
             warm,
+            predict,
+            config,
+            repeat,
         } => {
+            if predict {
+                return bench_predict(&config, repeat, json);
+            }
             let sizes = sizes.unwrap_or(if quick {
                 vec![2000]
             } else {
@@ -85,6 +308,231 @@ fn main() -> Result<()> {
             } else {
                 print!("{}", bench::table(&rows));
             }
+        }
+    }
+    Ok(())
+}
+
+fn label(p: &Prediction) -> String {
+    format!(
+        "{:.1} m/s, {:.0} deg, k = {:.2e} N/m",
+        p.touchdown_speed_mps, p.touchdown_angle_deg, p.dust_stiffness_n_per_m
+    )
+}
+
+fn sweep(
+    config: &PathBuf,
+    speeds: &[f64],
+    angles: &[f64],
+    stiffness: Option<Vec<f64>>,
+    out: &PathBuf,
+    jobs: Option<usize>,
+) -> Result<()> {
+    let cfg = load(config)?;
+    let stiffness = stiffness.unwrap_or(vec![cfg.dust.normal_stiffness_n_per_m]);
+    let mut cases = Vec::new();
+    for &k in &stiffness {
+        for &a in angles {
+            for &v in speeds {
+                let td = Touchdown::from_speed_angle(
+                    v,
+                    a,
+                    cfg.touchdown.azimuth_deg,
+                    cfg.touchdown.attitude_wxyz,
+                );
+                td.validate(&cfg.touchdown)
+                    .with_context(|| format!("case speed {v} m/s, angle {a} deg"))?;
+                if !(k.is_finite() && k > 0.0) {
+                    bail!("--dust-stiffness {k}: must be finite and > 0");
+                }
+                cases.push((td, k));
+            }
+        }
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = jobs.unwrap_or(cores).clamp(1, cases.len().max(1));
+    let mut cfg_run = cfg.clone();
+    // Cases run side by side, each on its share of the cores.
+    cfg_run.numerics.threads = Some((cores / jobs).max(1));
+    let mut bars = Bars::new(false);
+    let predictor = Predictor::new(cfg_run, &mut |p| bars.update(p))?;
+    bars.finish();
+    eprintln!("sweep: {} cases, {jobs} at a time", cases.len());
+    let overall = bar(cases.len() as u64, "sweep");
+    let results: Mutex<Vec<Option<Prediction>>> = Mutex::new(vec![None; cases.len()]);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let failure: Mutex<Option<anyhow::Error>> = Mutex::new(None);
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                    if i >= cases.len() {
+                        break;
+                    }
+                    let (td, k) = cases[i];
+                    let o = Overrides {
+                        dust_stiffness_n_per_m: Some(k),
+                    };
+                    match predictor.predict(&td, &o, &mut |_| {}) {
+                        Ok(p) => results.lock().unwrap()[i] = Some(p),
+                        Err(e) => {
+                            *failure.lock().unwrap() = Some(anyhow::anyhow!("case {i}: {e}"));
+                        }
+                    }
+                    overall.inc(1);
+                }
+            });
+        }
+    });
+    overall.finish_and_clear();
+    if let Some(e) = failure.into_inner().unwrap() {
+        return Err(e);
+    }
+    let results: Vec<Prediction> = results
+        .into_inner()
+        .unwrap()
+        .into_iter()
+        .flatten()
+        .collect();
+    std::fs::create_dir_all(out)?;
+    let mut csv = format!("{}\n", report::SWEEP_COLUMNS);
+    println!(
+        "{:>8} {:>7} {:>11} {:>11} {:>7} {:>8} {:>8} {:>9}",
+        "speed", "angle", "k (N/m)", "max h (mm)", "peak N", "t_peak", "H (mm)", "flight"
+    );
+    for p in &results {
+        csv += &report::sweep_row(p);
+        csv.push('\n');
+        println!(
+            "{:>8.2} {:>7.1} {:>11.3e} {:>11.1} {:>7} {:>8.3} {:>8.1} {:>9.3}",
+            p.touchdown_speed_mps,
+            p.touchdown_angle_deg,
+            p.dust_stiffness_n_per_m,
+            p.max_height_m * 1e3,
+            p.peak_levitated_count,
+            p.peak_time_s,
+            p.scale_height_m * 1e3,
+            p.flight_time_s
+        );
+        let dir = out.join(format!(
+            "v{:.2}_a{:.0}_k{:.2e}",
+            p.touchdown_speed_mps, p.touchdown_angle_deg, p.dust_stiffness_n_per_m
+        ));
+        report::write_prediction(&dir, p, &label(p))?;
+    }
+    report::write_atomic(&out.join("sweep.csv"), csv.as_bytes())?;
+    let curves = |f: &dyn Fn(&Prediction) -> Vec<(f64, f64)>| -> Vec<Series> {
+        results
+            .iter()
+            .map(|p| Series {
+                label: label(p),
+                points: f(p),
+            })
+            .collect()
+    };
+    let plots = || -> Result<(), Box<dyn std::error::Error>> {
+        plot::lines(
+            &out.join("sweep_max_height.png"),
+            "Maximum height of levitated dust",
+            "time after first contact (s)",
+            "max height (mm)",
+            &curves(&|p| {
+                p.time_s
+                    .iter()
+                    .zip(&p.max_height_series_m)
+                    .map(|(a, b)| (*a, b * 1e3))
+                    .collect()
+            }),
+        )?;
+        plot::lines(
+            &out.join("sweep_levitated_count.png"),
+            "Levitated grains",
+            "time after first contact (s)",
+            "grains",
+            &curves(&|p| {
+                p.time_s
+                    .iter()
+                    .zip(&p.levitated_count)
+                    .map(|(a, b)| (*a, *b as f64))
+                    .collect()
+            }),
+        )?;
+        plot::lines(
+            &out.join("sweep_mean_vz.png"),
+            "Mean vertical velocity of levitated dust",
+            "time after first contact (s)",
+            "mean vz (m/s)",
+            &curves(&|p| {
+                p.time_s
+                    .iter()
+                    .zip(&p.mean_vz_mps)
+                    .map(|(a, b)| (*a, *b))
+                    .collect()
+            }),
+        )?;
+        plot::histograms(
+            &out.join("sweep_count_vs_height.png"),
+            "Levitated grains per height band at peak count",
+            &curves(&|p| {
+                p.snapshots
+                    .last()
+                    .map(plot::step_points)
+                    .unwrap_or_default()
+            }),
+        )?;
+        Ok(())
+    };
+    plots().map_err(|e| anyhow::anyhow!("plotting: {e}"))?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn bench_predict(config: &PathBuf, repeat: usize, json: bool) -> Result<()> {
+    let cfg = load(config)?;
+    let mut bars = Bars::new(false);
+    let predictor = Predictor::new(cfg.clone(), &mut |p| bars.update(p))?;
+    bars.finish();
+    let td = Touchdown::from_config(&cfg.touchdown);
+    let mut rows = Vec::new();
+    for _ in 0..repeat.max(1) {
+        // A fresh predictor from the cache: the timed path is input → result on a cached bed.
+        let t = std::time::Instant::now();
+        let pr = Predictor::new(cfg.clone(), &mut |_| {})?;
+        let p = pr.predict(&td, &Overrides::default(), &mut |_| {})?;
+        let wall = t.elapsed().as_secs_f64();
+        rows.push(serde_json::json!({
+            "wall_s": wall,
+            "bed_load_s": p.phases.bed_s,
+            "setup_s": p.phases.setup_s,
+            "contact_phase_s": p.phases.contact_phase_s,
+            "free_flight_phase_s": p.phases.free_flight_phase_s,
+            "statistics_s": p.phases.statistics_s,
+            "simulated_s": p.simulated_time_s,
+            "steps": p.steps,
+            "grains": p.grains_total,
+            "threads": rayon::current_num_threads(),
+        }));
+    }
+    drop(predictor);
+    if json {
+        println!("{}", serde_json::to_string_pretty(&rows)?);
+    } else {
+        println!(
+            "   wall_s  bed_load_s  setup_s  contact_s  flight_s  stats_s  simulated_s  grains"
+        );
+        for r in &rows {
+            println!(
+                "{:>9.2} {:>11.2} {:>8.2} {:>10.2} {:>9.2} {:>8.2} {:>12.3} {:>7}",
+                r["wall_s"].as_f64().unwrap_or(0.0),
+                r["bed_load_s"].as_f64().unwrap_or(0.0),
+                r["setup_s"].as_f64().unwrap_or(0.0),
+                r["contact_phase_s"].as_f64().unwrap_or(0.0),
+                r["free_flight_phase_s"].as_f64().unwrap_or(0.0),
+                r["statistics_s"].as_f64().unwrap_or(0.0),
+                r["simulated_s"].as_f64().unwrap_or(0.0),
+                r["grains"].as_u64().unwrap_or(0)
+            );
         }
     }
     Ok(())

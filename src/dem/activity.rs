@@ -35,7 +35,7 @@ impl Default for SleepParams {
             enabled: false,
             sleep_speed_mps: 2e-3,
             sleep_after_s: 0.02,
-            wake_speed_mps: 1e-2,
+            wake_speed_mps: 2e-2,
             wake_overlap_fraction: 0.01,
         }
     }

@@ -50,6 +50,9 @@ pub struct ForceInput<'a> {
     pub awake_block: &'a [u32],
     /// Wake thresholds, when sleeping is on.
     pub wake: Option<super::activity::SleepParams>,
+    /// When given, every sphere's count of touching contacts (spheres and walls) is added up
+    /// here (order-free, so atomics keep it exact).
+    pub contact_count: Option<&'a [std::sync::atomic::AtomicU32]>,
 }
 
 /// A partner's share of a contact force whose partner lies in another block.
@@ -496,12 +499,21 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
         }
         let mut count = 0usize;
         for k in ps..pe {
+            if inp.asleep[owner[k] as usize] & inp.asleep[partner[k] as usize] != 0 {
+                // Two sleepers listed in case one wakes: nothing to evaluate yet.
+                continue;
+            }
             let (a, b) = (&kin[owner[k] as usize], &kin[partner[k] as usize]);
             let (dx, dy, dz) = (a.pos.x - b.pos.x, a.pos.y - b.pos.y, a.pos.z - b.pos.z);
             let rsum = a.radius + b.radius;
             let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
             touching[count] = k as u32;
             count += hit as usize;
+            if let (true, Some(c)) = (hit, inp.contact_count) {
+                use std::sync::atomic::Ordering::Relaxed;
+                c[owner[k] as usize].fetch_add(1, Relaxed);
+                c[partner[k] as usize].fetch_add(1, Relaxed);
+            }
             if let Some(w) = &inp.wake {
                 let (i, j) = (owner[k] as usize, partner[k] as usize);
                 if hit && inp.asleep[i] != inp.asleep[j] {
@@ -538,6 +550,9 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
         );
         for slot in walls.iter_mut() {
             let i = slot.sphere as usize;
+            if inp.asleep[i] != 0 {
+                continue;
+            }
             let a = &kin[i];
             let wall = &inp.walls[slot.wall as usize];
             let (dist, n) = wall.distance(&a.pos);
@@ -568,6 +583,9 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
             slot.force = f;
             bf[i - lo] += f;
             bt[i - lo] += arm_a.cross(&f);
+            if let Some(c) = inp.contact_count {
+                c[i].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            }
         }
         // Partners mostly lie in this block's successors: walk forward (or back) from here.
         scratch.group_cross(|sphere| {

@@ -159,6 +159,18 @@ impl MaterialTable {
         Ok((self.materials.len() - 1) as MaterialId)
     }
 
+    /// Replaces the properties of material `id` (keeping its name and id).
+    pub fn replace(&mut self, id: MaterialId, mut m: Material) -> DemResult<()> {
+        let Some(slot) = self.materials.get(id as usize) else {
+            return Err(DemError::InvalidModel(format!("unknown material id {id}")));
+        };
+        m.name = slot.name.clone();
+        m.validate()?;
+        self.materials[id as usize] = m;
+        self.rebuild_pairs();
+        Ok(())
+    }
+
     fn rebuild_pairs(&mut self) {
         let n = self.materials.len();
         self.pairs.clear();

@@ -1,7 +1,8 @@
 //! Verlet neighbour lists with a skin, and the contact history they carry.
 //!
-//! Every sphere pair closer than `r1 + r2 + skin` is listed once, under its *owner*: the larger
-//! sphere's level owns cross-level pairs, and within a level the lower index owns. Each entry
+//! Every sphere pair closer than `r1 + r2 + skin` is listed once, under its *owner*: the finer
+//! sphere's level owns cross-level pairs (a fine grain's search of a coarse grid is small,
+//! the reverse large), and within a level the lower index owns. Each entry
 //! holds the partner, the contact's tangential displacement ξ and its dashpots. Lists are
 //! rebuilt when some sphere may have moved more than half the skin since the last build; on
 //! rebuild the tangential history of every surviving pair is carried over by merging the old
@@ -107,11 +108,12 @@ impl LevelSet {
         }
     }
 
-    /// The owner and partner of the pair {a, b}.
+    /// The owner and partner of the pair {a, b} when both list: the finer sphere's, then the
+    /// lower index.
     #[inline]
     pub fn owner_partner(&self, a: u32, b: u32) -> (u32, u32) {
         let (la, lb) = (self.level[a as usize], self.level[b as usize]);
-        if la > lb || (la == lb && a < b) {
+        if la < lb || (la == lb && a < b) {
             (a, b)
         } else {
             (b, a)
@@ -137,11 +139,14 @@ pub struct BuildInput<'a> {
     pub isolated_search_m: f64,
     /// Some sphere sleeps (else coarser levels need no search: their spheres own those pairs).
     pub any_asleep: bool,
+    /// Sleeping spheres within this gap of an awake one list their pairs too, so that the wave
+    /// of waking spreading from a disturbance needs a rebuild only once it has crossed this, m.
+    pub halo_m: f64,
 }
 
 /// All contact lists, double-buffered so that a rebuild can carry history over without
 /// allocating once capacities have grown.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct ContactLists {
     /// Start of each owner's pairs in `pairs` (len = spheres + 1).
     pub start: Vec<u32>,
@@ -160,7 +165,13 @@ pub struct ContactLists {
     /// the skin), m. A rebuild is due when some sphere has moved half its clearance.
     pub clearance: Vec<f64>,
     frozen: FrozenHistory,
+    listing: Vec<u8>,
+    listing_flags: Vec<std::sync::atomic::AtomicU8>,
+    chunk_partners: Vec<Vec<u32>>,
 }
+
+/// Spheres per task of the neighbour search (fixed, so the lists do not depend on threads).
+const BUILD_CHUNK: usize = 1024;
 
 /// Tangential histories of contacts between sleeping bodies, kept out of the lists (nothing
 /// is evaluated between two sleeping bodies) and handed back, once, when one of them wakes.
@@ -220,20 +231,23 @@ impl ContactLists {
     /// skin (computed only when `extra_reach_m > 0`), and how many spheres are within the skin
     /// (owned by `i` or not).
     ///
-    /// Ownership: a pair of two awake spheres belongs to the larger sphere's level, then to the
-    /// lower index; a pair of an awake and a sleeping sphere belongs to the awake one; two
-    /// sleeping spheres have no pair.
+    /// A sphere *lists* if it is awake or lies within the halo of an awake one. Ownership: a
+    /// pair of two listing spheres belongs to the finer sphere's level, then to the lower
+    /// index; a pair of a listing and a non-listing sphere belongs to the listing one; two
+    /// non-listing (sleeping) spheres have no pair. Listing the sleepers next to awake ones
+    /// means that when one of them wakes, its pairs are there already: no rebuild is needed.
     #[inline]
     fn for_each_candidate<F: FnMut(u32)>(
         i: usize,
         inp: &BuildInput,
         levels: &LevelSet,
+        listing: &[u8],
         extra_reach_m: f64,
         mut f: F,
     ) -> (f64, u32) {
         let mut nearest = f64::INFINITY;
         let mut near = 0u32;
-        if inp.asleep[i] != 0 {
+        if listing[i] == 0 {
             return (nearest, near);
         }
         let xi = inp.kin[i].pos;
@@ -241,12 +255,11 @@ impl ContactLists {
         let li = levels.level[i] as usize;
         let bi = inp.body[i];
         let want_gap = extra_reach_m > 0.0;
-        let top = if inp.any_asleep || want_gap {
-            levels.grids.len()
-        } else {
-            li + 1
-        };
-        for lb in 0..top {
+        // Finer levels own their pairs with this sphere unless they do not list (sleepers), or
+        // unless the clearance search needs to see them.
+        let first = if inp.any_asleep || want_gap { 0 } else { li };
+        for lb in first..levels.grids.len() {
+            let finer = lb < li;
             let reach = ri + levels.max_radius_m[lb] + inp.skin_m + extra_reach_m;
             let lo = xi - Vec3::repeat(reach);
             let hi = xi + Vec3::repeat(reach);
@@ -255,7 +268,11 @@ impl ContactLists {
                 if ju == i || inp.body[ju] == bi {
                     return;
                 }
-                let mine = inp.asleep[ju] != 0 || lb < li || (lb == li && ju > i);
+                let other_lists = listing[ju] != 0;
+                if finer && other_lists && !want_gap {
+                    return;
+                }
+                let mine = !other_lists || (!finer && (lb > li || ju > i));
                 let rs = ri + inp.kin[ju].radius;
                 let d2 = (xi - inp.kin[ju].pos).norm_squared();
                 let cut = rs + inp.skin_m;
@@ -313,40 +330,86 @@ impl ContactLists {
             self.old_start.resize(n + 1, 0);
             self.old_pairs.clear();
         }
-        // Pass 1: count (and the clearance of every awake sphere).
-        self.counts.clear();
-        self.counts.resize(n, 0);
-        self.clearance.clear();
-        self.clearance.resize(n, f64::INFINITY);
-        {
-            let counts = SharedMut::new(&mut self.counts);
-            let clearance = SharedMut::new(&mut self.clearance);
+        // Pass 0: which spheres list (awake ones and the sleepers in their halo).
+        self.listing.clear();
+        if inp.any_asleep {
+            use std::sync::atomic::{AtomicU8, Ordering::Relaxed};
+            self.listing_flags.clear();
+            self.listing_flags.resize_with(n, || AtomicU8::new(0));
+            let flags = &self.listing_flags;
             for_each_index(n, |i| {
                 if inp.asleep[i] != 0 {
                     return;
                 }
-                let mut c = 0u32;
-                let (_, near) = Self::for_each_candidate(i, inp, levels, 0.0, |_| c += 1);
-                // Everything unlisted within the searched boxes is at least a skin away.
-                let mut gap = inp.skin_m;
-                let wall_gap = inp
-                    .walls
-                    .iter()
-                    .map(|w| w.distance(&inp.kin[i].pos).0 - inp.kin[i].radius)
-                    .fold(f64::INFINITY, f64::min);
-                if near == 0 && wall_gap >= inp.skin_m && inp.isolated_search_m > inp.skin_m {
-                    // Nothing near: look further, so that a grain in free flight can fly a long
-                    // way between rebuilds.
-                    let extra = inp.isolated_search_m - inp.skin_m;
-                    gap = Self::for_each_candidate(i, inp, levels, extra, |_| {}).0;
-                    gap = gap.min(inp.isolated_search_m);
-                }
-                // SAFETY: index i is written by task i only.
-                unsafe {
-                    *counts.get(i) = c;
-                    *clearance.get(i) = gap.min(wall_gap).max(inp.skin_m);
+                flags[i].store(1, Relaxed);
+                let xi = inp.kin[i].pos;
+                let ri = inp.kin[i].radius;
+                let halo = inp.halo_m.max(inp.skin_m);
+                for lb in 0..levels.grids.len() {
+                    let reach = ri + levels.max_radius_m[lb] + halo;
+                    let (lo, hi) = (xi - Vec3::repeat(reach), xi + Vec3::repeat(reach));
+                    levels.grids[lb].for_each_in_box(&lo, &hi, |j| {
+                        let ju = j as usize;
+                        if inp.asleep[ju] != 0 {
+                            let cut = ri + inp.kin[ju].radius + halo;
+                            if (xi - inp.kin[ju].pos).norm_squared() < cut * cut {
+                                flags[ju].store(1, Relaxed);
+                            }
+                        }
+                    });
                 }
             });
+            self.listing.extend(flags.iter().map(|f| f.load(Relaxed)));
+        } else {
+            self.listing.resize(n, 1);
+        }
+        let listing = &self.listing;
+        // Pass 1, one search per sphere: candidates into per-chunk buffers (fixed chunks, so
+        // the result does not depend on the thread count), counts, clearances.
+        self.counts.clear();
+        self.counts.resize(n, 0);
+        self.clearance.clear();
+        self.clearance.resize(n, f64::INFINITY);
+        let chunks = n.div_ceil(BUILD_CHUNK);
+        self.chunk_partners.resize_with(chunks, Vec::new);
+        {
+            let counts = SharedMut::new(&mut self.counts);
+            let clearance = SharedMut::new(&mut self.clearance);
+            let run = |(c, buf): (usize, &mut Vec<u32>)| {
+                buf.clear();
+                for i in c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n) {
+                    if listing[i] == 0 {
+                        continue;
+                    }
+                    let before = buf.len();
+                    let (_, near) =
+                        Self::for_each_candidate(i, inp, levels, listing, 0.0, |j| buf.push(j));
+                    let mut gap = inp.skin_m;
+                    let wall_gap = inp
+                        .walls
+                        .iter()
+                        .map(|w| w.distance(&inp.kin[i].pos).0 - inp.kin[i].radius)
+                        .fold(f64::INFINITY, f64::min);
+                    if near == 0 && wall_gap >= inp.skin_m && inp.isolated_search_m > inp.skin_m {
+                        // Nothing near: look further, so that a grain in free flight can fly a
+                        // long way between rebuilds.
+                        let extra = inp.isolated_search_m - inp.skin_m;
+                        gap = Self::for_each_candidate(i, inp, levels, listing, extra, |_| {}).0;
+                        gap = gap.min(inp.isolated_search_m);
+                    }
+                    // SAFETY: index i belongs to chunk c only.
+                    unsafe {
+                        *counts.get(i) = (buf.len() - before) as u32;
+                        *clearance.get(i) = gap.min(wall_gap).max(inp.skin_m);
+                    }
+                }
+            };
+            if chunks <= 1 {
+                self.chunk_partners.iter_mut().enumerate().for_each(run);
+            } else {
+                use rayon::prelude::*;
+                self.chunk_partners.par_iter_mut().enumerate().for_each(run);
+            }
         }
         self.start.clear();
         self.start.reserve(n + 1);
@@ -358,7 +421,8 @@ impl ContactLists {
         }
         self.pairs.clear();
         self.pairs.resize(acc as usize);
-        // Pass 2: fill, sort, carry history (from the old lists, else from the frozen store).
+        // Pass 2: copy, sort each owner's segment, carry history (from the old lists, else from
+        // the frozen store).
         {
             let owner = SharedMut::new(&mut self.pairs.owner);
             let partner = SharedMut::new(&mut self.pairs.partner);
@@ -377,35 +441,43 @@ impl ContactLists {
                 used: SharedMut::new(f_used),
             };
             let (start, old_start, old) = (&self.start, &self.old_start, &self.old_pairs);
-            for_each_index(n, |i| {
-                let (s, e) = (start[i] as usize, start[i + 1] as usize);
-                if s == e {
-                    return;
-                }
-                // SAFETY: owner i writes only its own segment [start[i], start[i+1]).
-                let (seg, seg_xi, seg_touch) =
-                    unsafe { (partner.slice(s..e), xi.slice(s..e), touching.slice(s..e)) };
-                unsafe { owner.slice(s..e) }.fill(i as u32);
-                let mut k = 0;
-                Self::for_each_candidate(i, inp, levels, 0.0, |j| {
-                    seg[k] = j;
-                    k += 1;
-                });
-                seg.sort_unstable();
-                for (k, &j) in seg.iter().enumerate() {
-                    if let Some((x, t)) = Self::old_history(old_start, old, i, j) {
-                        seg_xi[k] = x;
-                        // A carried history marks the pair as touching: the next force pass
-                        // clears both if it is not.
-                        seg_touch[k] = t as u8;
-                    } else if let Some(x) = frozen.take(i, j) {
-                        seg_xi[k] = x;
-                        seg_touch[k] = 1;
+            let bufs = &self.chunk_partners;
+            for_each_index(chunks, |c| {
+                let lo = c * BUILD_CHUNK;
+                let hi = ((c + 1) * BUILD_CHUNK).min(n);
+                let (s0, s1) = (start[lo] as usize, start[hi] as usize);
+                // SAFETY: chunk c writes only the segments of its own spheres, [s0, s1).
+                unsafe { partner.slice(s0..s1) }.copy_from_slice(&bufs[c]);
+                for i in lo..hi {
+                    let (s, e) = (start[i] as usize, start[i + 1] as usize);
+                    if s == e {
+                        continue;
+                    }
+                    let (seg, seg_xi, seg_touch) =
+                        unsafe { (partner.slice(s..e), xi.slice(s..e), touching.slice(s..e)) };
+                    unsafe { owner.slice(s..e) }.fill(i as u32);
+                    seg.sort_unstable();
+                    for (k, &j) in seg.iter().enumerate() {
+                        if let Some((x, t)) = Self::old_history(old_start, old, i, j) {
+                            seg_xi[k] = x;
+                            // A carried history marks the pair as touching: the next force pass
+                            // clears both if it is not.
+                            seg_touch[k] = t as u8;
+                        } else if let Some(x) = frozen.take(i, j) {
+                            seg_xi[k] = x;
+                            seg_touch[k] = 1;
+                        }
                     }
                 }
             });
         }
         self.rebuild_walls(inp);
+    }
+
+    /// True if sphere `i` listed its pairs at the last rebuild (awake, or touching an awake
+    /// sphere): it can wake without a rebuild.
+    pub fn is_listing(&self, i: usize) -> bool {
+        self.listing.get(i).is_some_and(|&l| l != 0)
     }
 
     fn rebuild_walls(&mut self, inp: &BuildInput) {
@@ -424,7 +496,7 @@ impl ContactLists {
         for i in 0..n {
             let old = &self.old_wall_slots
                 [self.old_wall_start[i] as usize..self.old_wall_start[i + 1] as usize];
-            if inp.asleep[i] != 0 {
+            if self.listing.get(i).is_none_or(|&l| l == 0) {
                 self.wall_start.push(self.wall_slots.len() as u32);
                 continue;
             }

@@ -121,6 +121,9 @@ pub struct Counters {
     pub steps: u64,
     /// Neighbour-list rebuilds.
     pub rebuilds: u64,
+    /// Of which forced by structure changes or bodies waking (the rest: something moved
+    /// half its clearance).
+    pub forced_rebuilds: u64,
     /// Initial integration.
     pub integrate: Duration,
     /// Neighbour-list rebuilds.
@@ -207,6 +210,9 @@ pub struct World {
     /// Bodies fell asleep since the last neighbour build: freeze their pair histories first.
     fell_asleep: bool,
     isolated_search_m: f64,
+    /// Touching contacts per sphere, filled by the force pass when `count_contacts` is set.
+    contact_count: Vec<std::sync::atomic::AtomicU32>,
+    count_contacts: bool,
     counters: Counters,
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
@@ -253,6 +259,8 @@ impl World {
             activity_dirty: true,
             fell_asleep: false,
             isolated_search_m: 0.0,
+            contact_count: Vec::new(),
+            count_contacts: false,
             counters: Counters::default(),
             pool: build_pool(threads)?,
             threads,
@@ -283,6 +291,14 @@ impl World {
         let id = self.materials.add(m)?;
         self.structure_dirty = true;
         Ok(id)
+    }
+
+    /// Changes a material's properties (say, a stiffer dust for a sweep). The time step is
+    /// re-derived before the next step; contacts keep their history.
+    pub fn set_material(&mut self, id: MaterialId, m: Material) -> DemResult<()> {
+        self.materials.replace(id, m)?;
+        self.structure_dirty = true;
+        Ok(())
     }
 
     /// The material table.
@@ -566,6 +582,7 @@ impl World {
             asleep: &self.sphere_asleep,
             isolated_search_m: self.isolated_search_m,
             any_asleep: self.sphere_asleep.contains(&1),
+            halo_m: self.isolated_search_m,
         }
     }
 
@@ -596,6 +613,14 @@ impl World {
     /// history.
     fn contact_forces(&mut self, history_dt_s: f64) {
         let t = Instant::now();
+        let counting = self.count_contacts && history_dt_s > 0.0;
+        if counting {
+            self.contact_count
+                .resize_with(self.spheres.len(), Default::default);
+            for c in &mut self.contact_count {
+                *c.get_mut() = 0;
+            }
+        }
         let inp = ForceInput {
             kin: &self.spheres.kin,
             material: &self.spheres.material,
@@ -606,6 +631,7 @@ impl World {
             asleep: &self.sphere_asleep,
             awake_block: &self.awake_block,
             wake: self.params.sleep.enabled.then_some(self.params.sleep),
+            contact_count: counting.then_some(&self.contact_count[..]),
         };
         contact_pass(&mut self.lists, &mut self.sums, &inp);
         for f in self.wall_force.iter_mut() {
@@ -701,7 +727,15 @@ impl World {
     fn apply_wake_requests(&mut self) {
         let woken = self.sums.take_wake_requests(&self.spheres.body);
         if !woken.is_empty() {
+            // Bodies whose spheres all listed their pairs at the last rebuild need none now.
+            let listed = woken.iter().all(|&b| {
+                self.bodies
+                    .spheres(b as usize)
+                    .all(|s| self.lists.is_listing(s))
+            });
+            let needed = self.needs_rebuild;
             self.set_asleep_indices(&woken, false);
+            self.needs_rebuild = needed || !listed;
         }
     }
 
@@ -1051,6 +1085,9 @@ impl World {
             }
             self.wall_travel_m += wall_speed * self.dt_s;
             if self.needs_rebuild || excess + self.wall_travel_m > 0.0 {
+                if self.needs_rebuild {
+                    self.counters.forced_rebuilds += 1;
+                }
                 self.rebuild_lists();
             }
             self.contact_forces(self.dt_s);
@@ -1094,6 +1131,15 @@ impl World {
     /// Steps taken.
     pub fn steps(&self) -> u64 {
         self.steps
+    }
+
+    /// Replaces the parameters (gravity, time step, sleeping, ...); takes effect at the next
+    /// step.
+    pub fn set_params(&mut self, params: WorldParams) -> DemResult<()> {
+        params.validate()?;
+        self.params = params;
+        self.structure_dirty = true;
+        Ok(())
     }
 
     /// The parameters.
@@ -1258,6 +1304,21 @@ impl World {
                 0.0
             }
         })
+    }
+
+    /// Has every force pass from now on count each sphere's touching contacts (spheres and
+    /// walls), read with [`World::sphere_contact_counts`]. Off by default: it costs an atomic
+    /// add per contact.
+    pub fn set_count_contacts(&mut self, on: bool) {
+        self.count_contacts = on;
+    }
+
+    /// Touching contacts of each sphere in the last force pass (when counting is on).
+    pub fn sphere_contact_counts(&self) -> Vec<u32> {
+        self.contact_count
+            .iter()
+            .map(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+            .collect()
     }
 
     /// Sphere pairs overlapping now.

@@ -1,4 +1,6 @@
 //! Scenarios built on the engine: grain packings, the settled regolith bed, the lander
 //! touchdown. A scenario turns configuration into bodies and walls; the engine advances them.
 
+pub mod bed;
+pub mod landing;
 pub mod packing;
