@@ -316,8 +316,11 @@ pub struct PredictionConfig {
     pub horizon_s: f64,
     /// Time between samples of the statistics, s.
     pub sample_interval_s: f64,
-    /// The dust is back down when the levitated count is at or under this, after its peak.
+    /// The dust is back down when, after its peak, the levitated count is at or under
+    /// `max(end_count, end_fraction × peak count)`.
     pub end_count: usize,
+    /// See `end_count`.
+    pub end_fraction: f64,
     /// Height bands of the histograms, m.
     pub height_band_m: f64,
     /// Instants of the count-per-height snapshots (besides the one at peak count), s; those
@@ -331,6 +334,7 @@ impl Default for PredictionConfig {
             horizon_s: 1.5,
             sample_interval_s: 2e-3,
             end_count: 2,
+            end_fraction: 0.05,
             height_band_m: 0.01,
             snapshot_times_s: vec![0.05, 0.1, 0.2, 0.3],
         }
@@ -386,7 +390,7 @@ pub struct LandingConfig {
     /// Numerics.
     pub numerics: NumericsConfig,
     /// Where settled beds are cached (default: `$LUNAR_DUST_CACHE`, else the user cache
-    /// directory `…/lunar-dust`).
+    /// directory `…/lunar-dust`); relative to the configuration file.
     pub cache_dir: Option<PathBuf>,
 }
 
@@ -423,10 +427,16 @@ impl LandingConfig {
             source: e,
         })?;
         let mut cfg = Self::from_yaml(&text, &path.display().to_string())?;
-        // A relative shape library is relative to the config file.
+        // Relative paths in a file are relative to the file.
+        let base = path.parent().unwrap_or(Path::new("."));
         if let Some(f) = &cfg.bed.shapes_file {
             if f.is_relative() {
-                cfg.bed.shapes_file = Some(path.parent().unwrap_or(Path::new(".")).join(f));
+                cfg.bed.shapes_file = Some(base.join(f));
+            }
+        }
+        if let Some(d) = &cfg.cache_dir {
+            if d.is_relative() {
+                cfg.cache_dir = Some(base.join(d));
             }
         }
         Ok(cfg)
@@ -524,6 +534,13 @@ impl LandingConfig {
             ));
         }
         positive("prediction.height_band_m", p.height_band_m)?;
+        in_range(
+            "prediction.end_fraction",
+            p.end_fraction,
+            0.0,
+            0.9,
+            "must lie in [0, 0.9]",
+        )?;
         for (i, s) in p.snapshot_times_s.iter().enumerate() {
             // Instants past the end of a run are simply not reached.
             in_range(

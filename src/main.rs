@@ -1,6 +1,6 @@
 //! `lunar-dust`: command-line front end over the library's predictor and engine.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use anyhow::{Context, Result, bail};
@@ -218,7 +218,7 @@ fn touchdown(cfg: &LandingConfig, a: &TouchdownArgs) -> Result<Touchdown> {
     ))
 }
 
-fn load(config: &PathBuf) -> Result<LandingConfig> {
+fn load(config: &Path) -> Result<LandingConfig> {
     Ok(LandingConfig::load(config)?)
 }
 
@@ -321,11 +321,11 @@ fn label(p: &Prediction) -> String {
 }
 
 fn sweep(
-    config: &PathBuf,
+    config: &Path,
     speeds: &[f64],
     angles: &[f64],
     stiffness: Option<Vec<f64>>,
-    out: &PathBuf,
+    out: &Path,
     jobs: Option<usize>,
 ) -> Result<()> {
     let cfg = load(config)?;
@@ -488,7 +488,7 @@ fn sweep(
     Ok(())
 }
 
-fn bench_predict(config: &PathBuf, repeat: usize, json: bool) -> Result<()> {
+fn bench_predict(config: &Path, repeat: usize, json: bool) -> Result<()> {
     let cfg = load(config)?;
     let mut bars = Bars::new(false);
     let predictor = Predictor::new(cfg.clone(), &mut |p| bars.update(p))?;

@@ -200,13 +200,21 @@ pub struct Prediction {
     pub max_height_series_m: Vec<f64>,
     /// Mean vertical velocity of the levitated grains at each sample, m/s.
     pub mean_vz_mps: Vec<f64>,
+    /// Top of the dust cloud at each sample: the height below which 95 % of the levitated
+    /// grains lie, m.
+    pub cloud_top_series_m: Vec<f64>,
+    /// Cloud top at peak count, m: the height below which 95 % of the levitated grains lie
+    /// then. This is the height a count-vs-height histogram shows (the paper's figures), where
+    /// [`Prediction::max_height_m`] is the single highest grain at any time.
+    pub cloud_top_at_peak_m: f64,
     /// Count per height band at the requested instants, then at peak count (last).
     pub snapshots: Vec<Histogram>,
     /// Grains in the bed.
     pub grains_total: usize,
     /// Wall time of the prediction from input to result, s (bed load included).
     pub wall_time_s: f64,
-    /// From the first levitated grain to the dust being back down, s.
+    /// From the first levitated grain to the dust being back down (the levitated count at or
+    /// under `prediction.end_count` or `end_fraction` of its peak), s.
     pub flight_time_s: f64,
     /// First sample with a levitated grain, s.
     pub first_levitation_time_s: f64,
@@ -228,6 +236,8 @@ pub struct Prediction {
     pub gravity_mps2: f64,
     /// Lander penetration below its starting height when it came to rest, m.
     pub lander_penetration_m: f64,
+    /// Lander horizontal travel from touchdown until it came to rest, m.
+    pub lander_slide_m: f64,
     /// When the lander came to rest, s (or the end).
     pub lander_rest_time_s: f64,
     /// Undisturbed surface height, m.
@@ -364,15 +374,31 @@ impl Predictor {
         }
         let lander_mat = world.add_material(cfg.lander.material.material("lander"))?;
         let w = self.bed.width_m;
+        let start_xy = landing::start_xy(
+            w,
+            cfg.lander.disc_diameter_m,
+            2.0 * cfg.bed.fine.r1_max_m,
+            touchdown.velocity_mps,
+        );
         let lander = landing::add_disc(
             &mut world,
             &cfg.lander,
             lander_mat,
-            (0.5 * w, 0.5 * w),
+            start_xy,
             touchdown.attitude(),
             touchdown.velocity_mps,
         )?;
         world.prepare()?;
+        if let Some(e) = world.step_estimate() {
+            tracing::debug!(
+                "time step {:.3e} s: critical {:.3e} s ({}), stable bound {:.3e} s ({})",
+                world.dt_s(),
+                e.critical_s,
+                e.critical_mode,
+                e.stable_bound_s,
+                e.bound_mode
+            );
+        }
         world.set_count_contacts(false);
         let z0 = world.position(lander);
         let t0 = world.time_s();
@@ -388,6 +414,7 @@ impl Predictor {
         let (mut contact_s, mut flight_s) = (0.0, 0.0);
         let mut rest_time: Option<f64> = None;
         let mut penetration = 0.0;
+        let mut slide = 0.0;
         let mut end_reason = "horizon";
         let mut peak = 0usize;
         let t_run = Instant::now();
@@ -412,7 +439,17 @@ impl Predictor {
             {
                 rest_time = Some(world.time_s() - t0);
                 penetration = z0.z - world.position(lander).z;
+                let d = world.position(lander) - z0;
+                slide = d.x.hypot(d.y);
             }
+            tracing::trace!(
+                "t {:.3} s: lander at {:?}, velocity {:?}, {} levitated, {} awake",
+                world.time_s() - t0,
+                world.position(lander),
+                world.velocity(lander),
+                s.count,
+                world.awake_count()
+            );
             peak = peak.max(s.count);
             progress(Progress::Landing {
                 time_s: world.time_s() - t0,
@@ -421,7 +458,10 @@ impl Predictor {
                 awake: world.awake_count(),
                 rebuilds: world.counters().rebuilds,
             });
-            let done = peak > p.end_count && s.count <= p.end_count && rest_time.is_some();
+            let threshold = p
+                .end_count
+                .max((p.end_fraction * peak as f64).floor() as usize);
+            let done = peak > threshold && s.count <= threshold && rest_time.is_some();
             samples.push(s);
             if done {
                 end_reason = "dust_settled";
@@ -447,7 +487,11 @@ impl Predictor {
         let ih = stats::argmax(&heights).unwrap_or(0);
         let time_s: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
         let first = counts.iter().position(|&c| c > 0);
-        let last = counts.iter().rposition(|&c| c > p.end_count);
+        let peak_count = counts.iter().copied().max().unwrap_or(0);
+        let threshold = p
+            .end_count
+            .max((p.end_fraction * peak_count as f64).floor() as usize);
+        let last = counts.iter().rposition(|&c| c > threshold);
         let mut snapshots: Vec<Histogram> = p
             .snapshot_times_s
             .iter()
@@ -472,6 +516,8 @@ impl Predictor {
             levitated_count: counts,
             max_height_series_m: heights,
             mean_vz_mps: samples.iter().map(|s| s.mean_vz_mps).collect(),
+            cloud_top_at_peak_m: samples.get(ip).map_or(0.0, |s| s.quantile_height_m(0.95)),
+            cloud_top_series_m: samples.iter().map(|s| s.quantile_height_m(0.95)).collect(),
             snapshots,
             grains_total: self.bed.fine_grains + self.bed.coarse_grains,
             wall_time_s: self.bed_s + start.elapsed().as_secs_f64(),
@@ -493,6 +539,7 @@ impl Predictor {
             dust_stiffness_n_per_m: dust.normal_stiffness_n_per_m,
             gravity_mps2: cfg.gravity_mps2,
             lander_penetration_m: penetration,
+            lander_slide_m: slide,
             lander_rest_time_s: rest_time.unwrap_or(sim_end),
             bed_surface_z_m: surface,
             bed_width_m: w,

@@ -13,11 +13,15 @@ pub fn write_prediction(dir: &Path, p: &Prediction, label: &str) -> anyhow::Resu
         &dir.join("prediction.json"),
         serde_json::to_string_pretty(p)?.as_bytes(),
     )?;
-    let mut s = String::from("time_s,levitated_count,max_height_m,mean_vz_mps\n");
+    let mut s = String::from("time_s,levitated_count,max_height_m,cloud_top_m,mean_vz_mps\n");
     for i in 0..p.time_s.len() {
         s += &format!(
-            "{:.6},{},{:.6},{:.6}\n",
-            p.time_s[i], p.levitated_count[i], p.max_height_series_m[i], p.mean_vz_mps[i]
+            "{:.6},{},{:.6},{:.6},{:.6}\n",
+            p.time_s[i],
+            p.levitated_count[i],
+            p.max_height_series_m[i],
+            p.cloud_top_series_m[i],
+            p.mean_vz_mps[i]
         );
     }
     write_atomic(&dir.join("series.csv"), s.as_bytes())?;
@@ -99,8 +103,9 @@ pub fn summary(p: &Prediction) -> String {
     row(
         "lander",
         format!(
-            "sank {:.1} mm, at rest at {:.3} s",
+            "sank {:.1} mm, slid {:.1} mm, at rest at {:.3} s",
             p.lander_penetration_m * 1e3,
+            p.lander_slide_m * 1e3,
             p.lander_rest_time_s
         ),
     );
@@ -127,23 +132,25 @@ pub fn summary(p: &Prediction) -> String {
 }
 
 /// Column names of `sweep.csv` (the prediction's own key names).
-pub const SWEEP_COLUMNS: &str = "touchdown_speed_mps,touchdown_angle_deg,dust_stiffness_n_per_m,max_height_m,max_height_time_s,peak_levitated_count,peak_time_s,scale_height_m,scale_height_fit_r2,flight_time_s,lander_penetration_m,grains_total,wall_time_s";
+pub const SWEEP_COLUMNS: &str = "touchdown_speed_mps,touchdown_angle_deg,dust_stiffness_n_per_m,max_height_m,max_height_time_s,cloud_top_at_peak_m,peak_levitated_count,peak_time_s,scale_height_m,scale_height_fit_r2,flight_time_s,lander_penetration_m,lander_slide_m,grains_total,wall_time_s";
 
 /// One `sweep.csv` row.
 pub fn sweep_row(p: &Prediction) -> String {
     format!(
-        "{},{},{},{:.6},{:.4},{},{:.4},{:.6},{:.4},{:.4},{:.5},{},{:.2}",
+        "{},{},{},{:.6},{:.4},{:.6},{},{:.4},{:.6},{:.4},{:.4},{:.5},{:.5},{},{:.2}",
         p.touchdown_speed_mps,
         p.touchdown_angle_deg,
         p.dust_stiffness_n_per_m,
         p.max_height_m,
         p.max_height_time_s,
+        p.cloud_top_at_peak_m,
         p.peak_levitated_count,
         p.peak_time_s,
         p.scale_height_m,
         p.scale_height_fit_r2,
         p.flight_time_s,
         p.lander_penetration_m,
+        p.lander_slide_m,
         p.grains_total,
         p.wall_time_s
     )

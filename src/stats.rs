@@ -19,8 +19,20 @@ pub struct Sample {
     pub mean_vz_mps: f64,
     /// Height of the highest levitated grain (0 if none), m.
     pub max_height_m: f64,
-    /// Heights of all levitated grains, m.
+    /// Heights of all levitated grains, ascending, m.
     pub heights_m: Vec<f64>,
+}
+
+impl Sample {
+    /// Height below which the fraction `q` of the levitated grains lie (0 if none), m: the top
+    /// of the dust cloud for q = 0.95, insensitive to a single grain thrown far.
+    pub fn quantile_height_m(&self, q: f64) -> f64 {
+        if self.heights_m.is_empty() {
+            return 0.0;
+        }
+        let k = ((q * self.heights_m.len() as f64).ceil() as usize).clamp(1, self.heights_m.len());
+        self.heights_m[k - 1]
+    }
 }
 
 /// Samples the levitated grains of `world` (contact counts from its last force pass must be

@@ -27,22 +27,26 @@ fn half_angle_cos_sin(theta: f64) -> (f64, f64) {
     }
 }
 
-/// Rotation of the body about its own axis `axis` (0, 1, 2) by `theta`: updates the
-/// orientation `q` (body → world) and the body-frame angular momentum `pi` (which turns the
-/// other way, keeping `L = q·π` fixed).
+/// `v` rotated by the unit quaternion `(w, u)`: `v + 2w(u × v) + 2u × (u × v)`, in plain
+/// scalar arithmetic (the generic quaternion code compiles to shuffles in this hot path).
 #[inline(always)]
-fn rotate_about_body_axis(q: &mut Quaternion<f64>, pi: &mut Vec3, axis: usize, theta: f64) {
-    let (c, s) = half_angle_cos_sin(theta);
-    let mut v = Vec3::zeros();
-    v[axis] = s;
-    let r = Quaternion::from_parts(c, v);
-    *q *= r;
-    // π' = R(−θ)·π about `axis`.
-    let (j, k) = ((axis + 1) % 3, (axis + 2) % 3);
-    let (cos_t, sin_t) = (c * c - s * s, 2.0 * s * c);
-    let (pj, pk) = (pi[j], pi[k]);
-    pi[j] = cos_t * pj + sin_t * pk;
-    pi[k] = -sin_t * pj + cos_t * pk;
+fn rotate(w: f64, u: [f64; 3], v: [f64; 3]) -> [f64; 3] {
+    let t = [
+        2.0 * (u[1] * v[2] - u[2] * v[1]),
+        2.0 * (u[2] * v[0] - u[0] * v[2]),
+        2.0 * (u[0] * v[1] - u[1] * v[0]),
+    ];
+    [
+        v[0] + w * t[0] + (u[1] * t[2] - u[2] * t[1]),
+        v[1] + w * t[1] + (u[2] * t[0] - u[0] * t[2]),
+        v[2] + w * t[2] + (u[0] * t[1] - u[1] * t[0]),
+    ]
+}
+
+#[inline(always)]
+fn parts(q: &UnitQuaternion<f64>) -> (f64, [f64; 3]) {
+    let q = q.quaternion();
+    (q.w, [q.i, q.j, q.k])
 }
 
 /// Advances the orientation of a free body over `h` seconds with its world angular momentum
@@ -54,21 +58,44 @@ pub fn free_rotation(
     inv_inertia: &Vec3,
     h: f64,
 ) -> UnitQuaternion<f64> {
-    let mut pi = q.inverse_transform_vector(l);
-    let mut qq = *q.quaternion();
+    let (mut w, u) = parts(q);
+    let mut u = u;
+    // π = q⁻¹·L: rotate by the conjugate.
+    let mut pi = rotate(w, [-u[0], -u[1], -u[2]], [l.x, l.y, l.z]);
     let half = 0.5 * h;
-    for (axis, frac) in [(0, half), (1, half), (2, h), (1, half), (0, half)] {
+    for (axis, frac) in [(0usize, half), (1, half), (2, h), (1, half), (0, half)] {
         let theta = pi[axis] * inv_inertia[axis] * frac;
-        rotate_about_body_axis(&mut qq, &mut pi, axis, theta);
+        let (c, s) = half_angle_cos_sin(theta);
+        // q ← q ⊗ (c, s·e_axis): w' = w·c − s·u_a, u' = c·u + s·w·e_a + s·(u × e_a).
+        let (j, k) = ((axis + 1) % 3, (axis + 2) % 3);
+        let (ua, uj, uk) = (u[axis], u[j], u[k]);
+        let w_new = w * c - s * ua;
+        u[axis] = c * ua + s * w;
+        u[j] = c * uj + s * uk;
+        u[k] = c * uk - s * uj;
+        w = w_new;
+        // π' = R(−θ)·π about `axis`.
+        let (cos_t, sin_t) = (c * c - s * s, 2.0 * s * c);
+        let (pj, pk) = (pi[j], pi[k]);
+        pi[j] = cos_t * pj + sin_t * pk;
+        pi[k] = -sin_t * pj + cos_t * pk;
     }
-    UnitQuaternion::new_normalize(qq)
+    let n = 1.0 / (w * w + u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+    UnitQuaternion::new_unchecked(Quaternion::new(w * n, u[0] * n, u[1] * n, u[2] * n))
 }
 
 /// World-frame angular velocity `ω = R·I⁻¹·Rᵀ·L`.
 #[inline(always)]
 pub fn angular_velocity(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3) -> Vec3 {
-    let pi = q.inverse_transform_vector(l);
-    q.transform_vector(&pi.component_mul(inv_inertia))
+    let (w, u) = parts(q);
+    let pi = rotate(w, [-u[0], -u[1], -u[2]], [l.x, l.y, l.z]);
+    let wb = [
+        pi[0] * inv_inertia[0],
+        pi[1] * inv_inertia[1],
+        pi[2] * inv_inertia[2],
+    ];
+    let r = rotate(w, u, wb);
+    Vec3::new(r[0], r[1], r[2])
 }
 
 /// Orientation after turning at a prescribed world angular velocity `omega` for `h` seconds.

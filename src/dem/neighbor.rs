@@ -521,20 +521,31 @@ impl ContactLists {
     /// Non-zero tangential histories, as (owner, partner, ξ) and (sphere, wall, ξ), frozen ones
     /// included.
     pub fn export_history(&self) -> (Vec<HistoryEntry>, Vec<HistoryEntry>) {
-        let mut pairs = Vec::new();
+        // Listed histories win over frozen ones of the same pair (they are newer).
+        let mut all: Vec<(u32, u32, Vec3, bool)> = Vec::new();
+        let canon = |a: u32, b: u32, xi: Vec3| if a < b { (a, b, xi) } else { (b, a, -xi) };
         let f = &self.frozen;
         for i in 0..f.start.len().saturating_sub(1) {
             for k in f.start[i] as usize..f.start[i + 1] as usize {
                 if !f.used[k] {
-                    pairs.push((i as u32, f.partner[k], f.xi[k]));
+                    let (a, b, x) = canon(i as u32, f.partner[k], f.xi[k]);
+                    all.push((a, b, x, false));
                 }
             }
         }
         for i in 0..self.start.len().saturating_sub(1) {
             for k in self.start[i] as usize..self.start[i + 1] as usize {
                 if self.pairs.xi[k] != Vec3::zeros() {
-                    pairs.push((i as u32, self.pairs.partner[k], self.pairs.xi[k]));
+                    let (a, b, x) = canon(i as u32, self.pairs.partner[k], self.pairs.xi[k]);
+                    all.push((a, b, x, true));
                 }
+            }
+        }
+        all.sort_by_key(|e| (e.0, e.1, e.3));
+        let mut pairs = Vec::with_capacity(all.len());
+        for (idx, e) in all.iter().enumerate() {
+            if all.get(idx + 1).is_none_or(|n| (n.0, n.1) != (e.0, e.1)) {
+                pairs.push((e.0, e.1, e.2));
             }
         }
         let mut walls = Vec::new();
@@ -604,14 +615,17 @@ impl ContactLists {
     /// where they wait until one of the two wakes. Call after putting bodies to
     /// sleep and before the next rebuild.
     pub fn freeze_sleeping_pairs(&mut self, n_spheres: usize, asleep: &[u8]) {
-        // Entries still waiting in the store stay; listed pairs of two sleepers join them (a
-        // pair is never in both: taking a frozen entry marks it used).
-        let mut entries: Vec<HistoryEntry> = Vec::new();
+        // Entries still waiting in the store stay; listed pairs of two sleepers join them. A
+        // pair can be both (listed in a halo and frozen earlier): keep one, the listed (newer)
+        // history.
+        let mut entries: Vec<(u32, u32, Vec3, bool)> = Vec::new();
+        let canon = |a: u32, b: u32, xi: Vec3| if a < b { (a, b, xi) } else { (b, a, -xi) };
         let f = &self.frozen;
         for i in 0..f.start.len().saturating_sub(1) {
             for k in f.start[i] as usize..f.start[i + 1] as usize {
                 if !f.used[k] {
-                    entries.push((i as u32, f.partner[k], f.xi[k]));
+                    let (a, b, x) = canon(i as u32, f.partner[k], f.xi[k]);
+                    entries.push((a, b, x, false));
                 }
             }
         }
@@ -619,17 +633,28 @@ impl ContactLists {
             for k in self.start[i] as usize..self.start[i + 1] as usize {
                 let j = self.pairs.partner[k];
                 if asleep[i] != 0 && asleep[j as usize] != 0 && self.pairs.xi[k] != Vec3::zeros() {
-                    entries.push((i as u32, j, self.pairs.xi[k]));
+                    let (a, b, x) = canon(i as u32, j, self.pairs.xi[k]);
+                    entries.push((a, b, x, true));
                 }
             }
         }
-        entries.sort_by_key(|e| (e.0, e.1));
+        // Listed (true) sorts after frozen (false): keep the last of each pair.
+        entries.sort_by_key(|e| (e.0, e.1, e.3));
+        let mut kept: Vec<HistoryEntry> = Vec::with_capacity(entries.len());
+        for (idx, e) in entries.iter().enumerate() {
+            let last = entries
+                .get(idx + 1)
+                .is_none_or(|n| (n.0, n.1) != (e.0, e.1));
+            if last {
+                kept.push((e.0, e.1, e.2));
+            }
+        }
         let f = &mut self.frozen;
         f.start.clear();
         f.start.resize(n_spheres + 1, 0);
         f.partner.clear();
         f.xi.clear();
-        for &(o, p, xi) in &entries {
+        for &(o, p, xi) in &kept {
             f.start[o as usize + 1] += 1;
             f.partner.push(p);
             f.xi.push(xi);
@@ -638,7 +663,7 @@ impl ContactLists {
             f.start[i + 1] += f.start[i];
         }
         f.used.clear();
-        f.used.resize(entries.len(), false);
+        f.used.resize(kept.len(), false);
     }
 
     /// Number of listed sphere pairs.

@@ -7,16 +7,18 @@
 //! binary collision, ω = sqrt(2·kn/m)) gains energy.
 //!
 //! - **Stable bound** (a user-given step above it is refused): the tightest *binary* contact
-//!   mode of any free body, against a twin of itself or against a wall. Normal mode:
+//!   mode of any free body, against each kind of partner it can meet (the lightest, most
+//!   easily turned body of each material, or a wall) with that pair's parameters. Normal mode:
 //!   `ω² = kn·(1/m1 + 1/m2)`, β = βn. Tangential mode, where the contact point moves by
 //!   translation and rotation: `ω² = ks·(1/m1 + 1/m2 + R1²/I1 + R2²/I2)`, with effective
 //!   damping `β = βs·sqrt(m_eff·(1/m1 + 1/m2 + R1²/I1 + R2²/I2))`.
 //! - **Critical step** (as PFC: per body `sqrt(m / Σk)` and `sqrt(I / Σk·R²)`, here with the
 //!   damping correction): a body with `Z` contacts (the design coordination number,
-//!   [`DEFAULT_DESIGN_CONTACTS`]), each of stiffness `k` and normal dashpot `c = 2βn·sqrt(m·k)`,
-//!   has translation `ω² = Z·k/m`, `β_eff = βn·sqrt(Z)`, and a rotation about principal axis `a`
-//!   in which every neighbour turns the same way (each contact slips at twice the lever speed)
-//!   `ω² = 2·Z·ks·Ra²/Ia`, `Ra` the largest distance of a sphere surface from that axis. The
+//!   [`DEFAULT_DESIGN_CONTACTS`]), `Z − 1` at the softest partner's stiffness and one at the
+//!   stiffest (`Σk`), each with normal dashpot `c = 2βn·sqrt(m·k)`, has translation
+//!   `ω² = Σk/m`, `β_eff = βn·sqrt(Z)`, and a rotation about principal axis `a` in which every
+//!   neighbour turns the same way (each contact slips at twice the lever speed)
+//!   `ω² = 2·Σks·Ra²/Ia`, `Ra` the largest distance of a sphere surface from that axis. The
 //!   tangential dashpots are left out of the rotation mode: they act only while a contact
 //!   sticks, their force is capped by Coulomb slip (during which they are off), so they cannot
 //!   run away. Measured here (800 clumps of the four shapes, R1 0.8–1.2 mm, kn = ks, μ = 0.3,
@@ -60,17 +62,25 @@ pub struct BodyInertia {
     pub axis_lever_m: Vec3,
 }
 
-/// Contact parameters the estimate needs (the stiffest and most damped the body can meet).
-#[derive(Clone, Copy, Debug)]
-pub struct ContactExtremes {
-    /// Largest kn, N/m.
+/// One kind of partner a body can touch: the mixed contact parameters of the pair and the
+/// partner's most mobile make (its lightest mass and largest rotational lever; zero inverse
+/// mass for walls and bodies of prescribed motion).
+#[derive(Clone, Debug)]
+pub struct Partner {
+    /// What the partner is (for the report).
+    pub label: String,
+    /// kn of the pair, N/m.
     pub kn: f64,
-    /// Largest ks, N/m.
+    /// ks of the pair, N/m.
     pub ks: f64,
-    /// Largest βn.
+    /// βn of the pair.
     pub beta_n: f64,
-    /// Largest βs.
+    /// βs of the pair.
     pub beta_s: f64,
+    /// Largest inverse mass of a partner of this kind, 1/kg.
+    pub inv_mass: f64,
+    /// Largest `R²/I` of a partner of this kind, 1/kg.
+    pub rot_inv: f64,
 }
 
 /// The result, with the mode that limits each figure.
@@ -116,43 +126,56 @@ impl StepEstimator {
         }
     }
 
-    /// Adds one free body with the extremes of the contacts it can have.
-    pub fn add_body(&mut self, label: &str, b: &BodyInertia, c: &ContactExtremes) {
+    /// Adds one free body with the partners it can touch.
+    ///
+    /// Binary modes are taken against each partner kind with its own pair stiffness and
+    /// mass. The multi-contact mode counts `Z − 1` contacts at the softest partner's stiffness
+    /// and one at the stiffest: a grain of a bed meets mostly its like, and a stiff lander or
+    /// wall from one side (taking all `Z` at the stiffest pair, as a bed grain beside a stiff
+    /// lander would otherwise be rated, shortens the step by `sqrt(k_stiff / k_like)` for
+    /// contacts it does not have; the safety fraction covers a grain wedged against two).
+    pub fn add_body(&mut self, label: &str, b: &BodyInertia, partners: &[Partner]) {
+        if partners.is_empty() {
+            return;
+        }
         let m = b.mass_kg;
         let z = self.design_contacts;
         // Rotational inverse mass of the tangential mode: the largest R²/I over axes.
         let rot_inv = (0..3)
             .map(|a| b.axis_lever_m[a].powi(2) / b.principal_inertia[a])
             .fold(0.0, f64::max);
-        // Binary modes: against a twin (m_eff = m/2) and against a wall (m_eff = m).
-        for (partner, inv_partner, rot_partner) in [("twin", 1.0 / m, rot_inv), ("wall", 0.0, 0.0)]
-        {
-            let inv_n = 1.0 / m + inv_partner;
+        for p in partners {
+            let inv_n = 1.0 / m + p.inv_mass;
             let m_eff = 1.0 / inv_n;
             Self::offer(
                 &mut self.bound,
-                mode_step((c.kn * inv_n).sqrt(), c.beta_n),
-                || format!("normal contact of {label} with a {partner}"),
+                mode_step((p.kn * inv_n).sqrt(), p.beta_n),
+                || format!("normal contact of {label} with {}", p.label),
             );
-            let inv_t = inv_n + rot_inv + rot_partner;
-            let beta_t = c.beta_s * (m_eff * inv_t).sqrt();
+            let inv_t = inv_n + rot_inv + p.rot_inv;
+            let beta_t = p.beta_s * (m_eff * inv_t).sqrt();
             Self::offer(
                 &mut self.bound,
-                mode_step((c.ks * inv_t).sqrt(), beta_t),
-                || format!("tangential contact of {label} with a {partner}"),
+                mode_step((p.ks * inv_t).sqrt(), beta_t),
+                || format!("tangential contact of {label} with {}", p.label),
             );
         }
-        let k = c.kn.max(c.ks);
-        let beta = c.beta_n.max(c.beta_s);
+        let stiffest = |k: fn(&Partner) -> f64| partners.iter().map(k).fold(0.0, f64::max);
+        let softest = |k: fn(&Partner) -> f64| partners.iter().map(k).fold(f64::INFINITY, f64::min);
+        let contacts =
+            |k: fn(&Partner) -> f64| (z - 1.0).max(0.0) * softest(k) + z.min(1.0) * stiffest(k);
+        let sum_kn = contacts(|p| p.kn);
+        let sum_ks = contacts(|p| p.ks);
+        let beta = stiffest(|p| p.beta_n).max(stiffest(|p| p.beta_s));
         Self::offer(
             &mut self.critical,
-            mode_step((z * k / m).sqrt(), beta * z.sqrt()),
+            mode_step((sum_kn.max(sum_ks) / m).sqrt(), beta * z.sqrt()),
             || format!("translation of {label} with {z} contacts"),
         );
         for a in 0..3 {
             let lever2 = b.axis_lever_m[a].powi(2);
             let inertia = b.principal_inertia[a];
-            let omega = (2.0 * z * c.ks * lever2 / inertia).sqrt();
+            let omega = (2.0 * sum_ks * lever2 / inertia).sqrt();
             Self::offer(&mut self.critical, mode_step(omega, 0.0), || {
                 format!("rotation of {label} about principal axis {a} with {z} contacts")
             });
@@ -169,5 +192,62 @@ impl StepEstimator {
             safety: self.safety,
             default_s: self.safety * self.critical.0.min(self.bound.0),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn partner(label: &str, k: f64, inv_mass: f64) -> Partner {
+        Partner {
+            label: label.into(),
+            kn: k,
+            ks: k,
+            beta_n: 0.7,
+            beta_s: 0.0,
+            inv_mass,
+            rot_inv: 0.0,
+        }
+    }
+
+    /// A sphere of 1 g (I = 0.4·m·R², so R²/I = 2.5/m) meeting its like at 1e5 N/m and a stiff,
+    /// immovable lander at 1.8e5 N/m: the binary bound is the tighter of the two pair modes
+    /// (like: ω² = k·2/m; lander: ω² = K/m; tangential modes add R²/I), and the multi-contact
+    /// step counts five like contacts and one lander contact.
+    #[test]
+    fn binary_modes_use_each_pair_and_the_critical_step_one_stiff_contact() {
+        let (m, k, kl) = (1e-3, 1e5, 1.8e5);
+        let r = 1e-3;
+        let body = BodyInertia {
+            mass_kg: m,
+            principal_inertia: Vec3::repeat(0.4 * m * r * r),
+            axis_lever_m: Vec3::repeat(r),
+        };
+        let mut est = StepEstimator::new(6.0, 0.8);
+        est.add_body(
+            "grain",
+            &body,
+            &[partner("like", k, 1.0 / m), partner("lander", kl, 0.0)],
+        );
+        let e = est.finish();
+        let rot = 2.5 / m;
+        let like_t = mode_step((k * (2.0 / m + 2.0 * rot)).sqrt(), 0.0);
+        let lander_t = mode_step((kl * (1.0 / m + rot)).sqrt(), 0.0);
+        let like_n = mode_step((k * 2.0 / m).sqrt(), 0.7);
+        let lander_n = mode_step((kl / m).sqrt(), 0.7);
+        let bound = like_t.min(lander_t).min(like_n).min(lander_n);
+        assert!((e.stable_bound_s - bound).abs() < 1e-15, "{e:?}");
+        let sum_k = 5.0 * k + kl;
+        let translation = mode_step((sum_k / m).sqrt(), 0.7 * 6f64.sqrt());
+        let rotation = mode_step((2.0 * sum_k * r * r / (0.4 * m * r * r)).sqrt(), 0.0);
+        assert!(
+            (e.critical_s - translation.min(rotation)).abs() < 1e-15,
+            "{e:?}"
+        );
+        assert!((e.default_s - 0.8 * e.critical_s.min(e.stable_bound_s)).abs() < 1e-18);
+        // All six contacts at the lander's stiffness would have given a shorter step.
+        let all_stiff = mode_step((6.0 * kl / m).sqrt(), 0.7 * 6f64.sqrt());
+        assert!(translation > all_stiff * 1.1);
     }
 }

@@ -34,8 +34,7 @@ use super::neighbor::{BuildInput, ContactLists, LevelSet};
 use super::parallel::{SharedMut, fixed_chunk_sum};
 use super::shape::ScaledClump;
 use super::timestep::{
-    BodyInertia, ContactExtremes, DEFAULT_DESIGN_CONTACTS, DEFAULT_SAFETY, StepEstimate,
-    StepEstimator,
+    BodyInertia, DEFAULT_DESIGN_CONTACTS, DEFAULT_SAFETY, Partner, StepEstimate, StepEstimator,
 };
 use super::wall::Wall;
 
@@ -512,46 +511,68 @@ impl World {
         for w in &self.walls {
             present[w.material as usize] = true;
         }
-        let extremes: Vec<ContactExtremes> = (0..nm)
-            .map(|a| {
-                let mut e = ContactExtremes {
-                    kn: 0.0,
-                    ks: 0.0,
-                    beta_n: 0.0,
-                    beta_s: 0.0,
-                };
-                for b in (0..nm).filter(|&b| present[b]) {
-                    let p = self.materials.pair(a as MaterialId, b as MaterialId);
-                    e.kn = e.kn.max(p.kn);
-                    e.ks = e.ks.max(p.ks);
-                    e.beta_n = e.beta_n.max(p.beta_n);
-                    e.beta_s = e.beta_s.max(p.beta_s);
+        // The most mobile make of each material among free bodies, and whether a wall or a
+        // body of prescribed motion (immovable for a contact) carries it.
+        let mut inv_mass = vec![0.0f64; nm];
+        let mut rot_inv = vec![0.0f64; nm];
+        let mut fixed = vec![false; nm];
+        for w in &self.walls {
+            fixed[w.material as usize] = true;
+        }
+        for b in 0..self.bodies.len() {
+            let bd = &self.bodies;
+            let body_rot_inv = (0..3)
+                .map(|a| bd.axis_lever[b][a].powi(2) / bd.inertia[b][a])
+                .fold(0.0, f64::max);
+            for s in bd.spheres(b) {
+                let m = self.spheres.material[s] as usize;
+                if bd.motion[b] == Motion::Free {
+                    inv_mass[m] = inv_mass[m].max(bd.inv_mass[b]);
+                    rot_inv[m] = rot_inv[m].max(body_rot_inv);
+                } else {
+                    fixed[m] = true;
                 }
-                e
-            })
-            .collect();
+            }
+        }
+        let partners_of = |a: usize| -> Vec<Partner> {
+            let mut out = Vec::new();
+            for c in (0..nm).filter(|&c| present[c]) {
+                let p = self.materials.pair(a as MaterialId, c as MaterialId);
+                let mut kinds = Vec::new();
+                if inv_mass[c] > 0.0 {
+                    kinds.push((
+                        format!("a free body of material {c}"),
+                        inv_mass[c],
+                        rot_inv[c],
+                    ));
+                }
+                if fixed[c] {
+                    kinds.push((format!("a fixed body or wall of material {c}"), 0.0, 0.0));
+                }
+                for (label, im, ri) in kinds {
+                    out.push(Partner {
+                        label,
+                        kn: p.kn,
+                        ks: p.ks,
+                        beta_n: p.beta_n,
+                        beta_s: p.beta_s,
+                        inv_mass: im,
+                        rot_inv: ri,
+                    });
+                }
+            }
+            out
+        };
+        let partners: Vec<Vec<Partner>> = (0..nm).map(partners_of).collect();
         let mut est = StepEstimator::new(self.params.design_contacts, self.params.safety);
         // Bodies of identical make give identical estimates: evaluate each make once.
         let mut seen: Vec<(u64, u64, MaterialId)> = Vec::new();
+        let mut mine: Vec<Partner> = Vec::new();
         for b in 0..self.bodies.len() {
             if self.bodies.motion[b] != Motion::Free {
                 continue;
             }
-            let mut e = ContactExtremes {
-                kn: 0.0,
-                ks: 0.0,
-                beta_n: 0.0,
-                beta_s: 0.0,
-            };
-            let mut first_mat = 0;
-            for s in self.bodies.spheres(b) {
-                let x = &extremes[self.spheres.material[s] as usize];
-                first_mat = self.spheres.material[s];
-                e.kn = e.kn.max(x.kn);
-                e.ks = e.ks.max(x.ks);
-                e.beta_n = e.beta_n.max(x.beta_n);
-                e.beta_s = e.beta_s.max(x.beta_s);
-            }
+            let first_mat = self.spheres.material[self.bodies.sphere_start[b] as usize];
             let make = (
                 self.bodies.mass[b].to_bits(),
                 self.bodies.inertia[b].x.to_bits() ^ self.bodies.axis_lever[b].x.to_bits(),
@@ -563,12 +584,24 @@ impl World {
             if seen.len() < 64 {
                 seen.push(make);
             }
+            // The partners of all of the body's materials.
+            mine.clear();
+            let mut mats: Vec<MaterialId> = self
+                .bodies
+                .spheres(b)
+                .map(|s| self.spheres.material[s])
+                .collect();
+            mats.sort_unstable();
+            mats.dedup();
+            for m in mats {
+                mine.extend(partners[m as usize].iter().cloned());
+            }
             let inertia = BodyInertia {
                 mass_kg: self.bodies.mass[b],
                 principal_inertia: self.bodies.inertia[b],
                 axis_lever_m: self.bodies.axis_lever[b],
             };
-            est.add_body(&format!("body {}", self.bodies.id[b].0), &inertia, &e);
+            est.add_body(&format!("body {}", self.bodies.id[b].0), &inertia, &mine);
         }
         est.finish()
     }
@@ -1139,6 +1172,11 @@ impl World {
         params.validate()?;
         self.params = params;
         self.structure_dirty = true;
+        // Without sleeping nothing would ever wake a sleeping body: wake them all.
+        if !self.params.sleep.enabled && self.bodies.asleep.iter().any(|a| *a) {
+            let all: Vec<u32> = (0..self.bodies.len() as u32).collect();
+            self.set_asleep_indices(&all, false);
+        }
         Ok(())
     }
 

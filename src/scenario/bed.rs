@@ -32,13 +32,14 @@ const WALL_THICKNESS_M: f64 = 0.02;
 /// Material id of the dust in a bed world.
 pub const DUST: MaterialId = 0;
 /// Bumped whenever the way a bed is built changes.
-const BED_FORMAT: u32 = 2;
+const BED_FORMAT: u32 = 3;
 
 /// Everything that shapes a settled bed, hashed for the cache key.
 #[derive(Serialize)]
 struct BedKey<'a> {
     format: u32,
     gravity_mps2: f64,
+    time_step_s: Option<f64>,
     dust: &'a MaterialConfig,
     bed: &'a BedConfig,
     disc_diameter_m: f64,
@@ -165,6 +166,7 @@ pub fn fingerprint(cfg: &LandingConfig) -> DemResult<u64> {
     let key = BedKey {
         format: BED_FORMAT,
         gravity_mps2: cfg.gravity_mps2,
+        time_step_s: cfg.numerics.time_step_s,
         dust: &cfg.dust,
         bed: &BedConfig {
             shapes_file: None,
@@ -248,7 +250,12 @@ pub fn build(cfg: &LandingConfig, progress: &mut dyn FnMut(BedProgress)) -> DemR
             .numerics
             .time_step_s
             .map_or(TimeStep::Auto, TimeStep::Fixed),
-        sleep: cfg.numerics.sleep,
+        // Settling always lets resting grains sleep (the default thresholds), whatever the
+        // landing's own choice, so one bed serves both.
+        sleep: crate::dem::SleepParams {
+            enabled: true,
+            ..crate::dem::SleepParams::default()
+        },
         ..WorldParams::default()
     };
     let mut world = World::new(params)?;

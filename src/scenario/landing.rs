@@ -1,6 +1,7 @@
 //! The lander: the paper's disc, a free rigid body made of spheres laid on a hexagonal lattice
 //! inside the disc's outline, placed resting on the bed surface (touching, not overlapping) at
-//! the trough's centre, with the touchdown velocity and attitude.
+//! the trough's centre (upstream of it for an oblique touchdown, see [`start_xy`]), with the
+//! touchdown velocity and attitude.
 
 use nalgebra::UnitQuaternion;
 
@@ -34,6 +35,32 @@ pub fn disc_spheres(cfg: &LanderConfig) -> Vec<(Vec3, f64)> {
         }
     }
     out
+}
+
+/// Where the disc's centre starts, (x, y) in m, on a trough `width_m` wide: at the centre for
+/// a vertical touchdown; for an oblique one, moved upstream (against the velocity's horizontal
+/// part) by as much as the trough allows while keeping `clearance_m` between the disc and the
+/// upstream rim, so that the disc slides downstream without reaching the far rim (on a trough
+/// 1.5 diameters wide, a 2 m/s touchdown 30° from vertical slides about 54 mm, more than the
+/// 37 mm between a centred disc and the rim).
+pub fn start_xy(
+    width_m: f64,
+    disc_diameter_m: f64,
+    clearance_m: f64,
+    velocity_mps: Vec3,
+) -> (f64, f64) {
+    let c = 0.5 * width_m;
+    let horizontal = Vec3::new(velocity_mps.x, velocity_mps.y, 0.0);
+    let h = horizontal.norm();
+    if h <= 1e-9 * velocity_mps.norm().max(f64::MIN_POSITIVE) {
+        return (c, c);
+    }
+    let u = horizontal / h;
+    // The largest shift keeping the disc (radius D/2) within [clearance, W - clearance] along
+    // both axes.
+    let room = (0.5 * width_m - 0.5 * disc_diameter_m - clearance_m).max(0.0);
+    let shift = room / u.x.abs().max(u.y.abs());
+    (c - shift * u.x, c - shift * u.y)
 }
 
 /// Adds the disc to `world`: attitude `attitude` (disc frame → world), centre above
