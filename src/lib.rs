@@ -40,5 +40,6 @@ pub mod dem;
 pub mod plot;
 pub mod predict;
 pub mod report;
+pub mod ros;
 pub mod scenario;
 pub mod stats;

@@ -86,6 +86,21 @@ enum Command {
         #[arg(long)]
         jobs: Option<usize>,
     },
+    /// Runs the ROS 2 node: subscribes to the lander's velocity, attitude and (optional)
+    /// altitude, publishes dust predictions, the histogram at peak count and diagnostics.
+    /// ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST / SUBNET / OFF) and
+    /// ROS_LOCALHOST_ONLY are honoured unless the config sets domain_id / discovery_range.
+    /// Stops cleanly on SIGINT or SIGTERM.
+    Node {
+        /// Node configuration (YAML): topics, domain, discovery range, touchdown model,
+        /// re-prediction thresholds, maximum rate, input limits, and the landing
+        /// configuration the predictor uses.
+        #[arg(long, default_value = "config/node.yaml")]
+        config: PathBuf,
+        /// Override the configuration's domain id.
+        #[arg(long)]
+        domain_id: Option<u16>,
+    },
     /// Throughput benchmark on the standard "settle" problem (see ../shared/bench/README.md);
     /// with --predict, the wall time of the base-case prediction on a cached bed.
     Bench {
@@ -268,6 +283,21 @@ fn main() -> Result<()> {
             out,
             jobs,
         } => sweep(&config, &speeds, &angles, stiffness, &out, jobs)?,
+        Command::Node { config, domain_id } => {
+            let mut cfg = lunar_dust::ros::config::NodeConfig::load(&config)?;
+            if domain_id.is_some() {
+                cfg.domain_id = domain_id;
+                cfg.validate()?;
+            }
+            let rt = tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(2)
+                .enable_all()
+                .build()?;
+            rt.block_on(lunar_dust::ros::node::run(
+                cfg,
+                lunar_dust::ros::node::shutdown_signal(),
+            ))?;
+        }
         Command::Bench {
             quick,
             json,

@@ -402,6 +402,7 @@ impl Predictor {
         world.set_count_contacts(false);
         let z0 = world.position(lander);
         let t0 = world.time_s();
+        let steps0 = world.steps();
         let setup_s = start.elapsed().as_secs_f64();
 
         let p = &cfg.prediction;
@@ -546,7 +547,7 @@ impl Predictor {
             bed_fine_grains: self.bed.fine_grains,
             bed_coarse_grains: self.bed.coarse_grains,
             time_step_s: dt,
-            steps: world.steps(),
+            steps: world.steps() - steps0,
             phases: PhaseTimes {
                 bed_s: self.bed_s,
                 setup_s,

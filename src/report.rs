@@ -137,7 +137,7 @@ pub const SWEEP_COLUMNS: &str = "touchdown_speed_mps,touchdown_angle_deg,dust_st
 /// One `sweep.csv` row.
 pub fn sweep_row(p: &Prediction) -> String {
     format!(
-        "{},{},{},{:.6},{:.4},{:.6},{},{:.4},{:.6},{:.4},{:.4},{:.5},{:.5},{},{:.2}",
+        "{:.4},{:.4},{},{:.6},{:.4},{:.6},{},{:.4},{:.6},{:.4},{:.4},{:.5},{:.5},{},{:.2}",
         p.touchdown_speed_mps,
         p.touchdown_angle_deg,
         p.dust_stiffness_n_per_m,

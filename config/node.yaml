@@ -1,0 +1,25 @@
+# lunar-dust ROS 2 node (`lunar-dust node --config config/node.yaml`). Every key is optional;
+# these are the defaults except discovery_range.
+predictor_config: paper_disc.yaml   # the landing configuration, relative to this file
+# domain_id: 0                      # default: $ROS_DOMAIN_ID, else 0
+# Discovery confined to this host. To reach the lander's network, set SUBNET here (or remove
+# the key and export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET).
+discovery_range: LOCALHOST
+frame_id: surface
+touchdown_model: constant           # or free_fall (needs /lander/altitude)
+topics:
+  velocity: /lander/velocity        # geometry_msgs/msg/TwistStamped
+  attitude: /lander/attitude        # geometry_msgs/msg/QuaternionStamped
+  altitude: /lander/altitude        # sensor_msgs/msg/Range
+  prediction: /dust/prediction      # lunar_dust_msgs/msg/DustPrediction
+  height_histogram: /dust/height_histogram  # lunar_dust_msgs/msg/HeightHistogram
+  diagnostics: /diagnostics         # diagnostic_msgs/msg/DiagnosticArray
+thresholds:                         # re-predict when the input changed by more than these
+  speed_mps: 0.1
+  angle_deg: 2.0
+  attitude_deg: 2.0
+max_rate_hz: 1.0                    # predictions started per second at most
+input:
+  max_future_s: 0.5
+  max_age_s: 5.0
+  quaternion_norm_tolerance: 0.01

@@ -1,0 +1,292 @@
+//! The node's configuration (`config/node.yaml`). Unknown keys and out-of-range values are
+//! refused with the key's path, as for the landing configuration.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use crate::config::ConfigError;
+
+/// How far DDS discovery reaches (ROS 2's `ROS_AUTOMATIC_DISCOVERY_RANGE`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "UPPERCASE")]
+pub enum DiscoveryRange {
+    /// This host only: every socket and announcement on loopback.
+    Localhost,
+    /// The local network: every interface.
+    Subnet,
+    /// No discovery of other processes (loopback only, no same-host announcements).
+    Off,
+}
+
+/// How the touchdown velocity follows from the current state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TouchdownModel {
+    /// The current velocity is the touchdown velocity.
+    Constant,
+    /// Free fall from the current height (`/lander/altitude`) under the configured gravity:
+    /// `vz_td = −sqrt(vz² + 2·g·h)`, horizontal velocity unchanged.
+    FreeFall,
+}
+
+/// Topic names (ROS names).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Topics {
+    /// `geometry_msgs/msg/TwistStamped` in.
+    pub velocity: String,
+    /// `geometry_msgs/msg/QuaternionStamped` in.
+    pub attitude: String,
+    /// `sensor_msgs/msg/Range` in (optional input).
+    pub altitude: String,
+    /// `lunar_dust_msgs/msg/DustPrediction` out.
+    pub prediction: String,
+    /// `lunar_dust_msgs/msg/HeightHistogram` out.
+    pub height_histogram: String,
+    /// `diagnostic_msgs/msg/DiagnosticArray` out.
+    pub diagnostics: String,
+}
+
+impl Default for Topics {
+    fn default() -> Self {
+        Topics {
+            velocity: "/lander/velocity".into(),
+            attitude: "/lander/attitude".into(),
+            altitude: "/lander/altitude".into(),
+            prediction: "/dust/prediction".into(),
+            height_histogram: "/dust/height_histogram".into(),
+            diagnostics: "/diagnostics".into(),
+        }
+    }
+}
+
+/// When a new input is worth a new prediction.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Thresholds {
+    /// Change of touchdown speed, m/s.
+    pub speed_mps: f64,
+    /// Change of the velocity's direction, degrees.
+    pub angle_deg: f64,
+    /// Change of attitude (rotation angle between the two), degrees.
+    pub attitude_deg: f64,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds {
+            speed_mps: 0.1,
+            angle_deg: 2.0,
+            attitude_deg: 2.0,
+        }
+    }
+}
+
+/// What inputs are accepted.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InputLimits {
+    /// Inputs stamped further in the future than this are refused, s.
+    pub max_future_s: f64,
+    /// Inputs stamped longer ago than this are refused (and an attitude this old is
+    /// missing), s.
+    pub max_age_s: f64,
+    /// Largest |‖q‖ − 1| accepted; the quaternion is normalised before use.
+    pub quaternion_norm_tolerance: f64,
+}
+
+impl Default for InputLimits {
+    fn default() -> Self {
+        InputLimits {
+            max_future_s: 0.5,
+            max_age_s: 5.0,
+            quaternion_norm_tolerance: 0.01,
+        }
+    }
+}
+
+/// The node's configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NodeConfig {
+    /// The landing configuration the predictor uses (relative to this file).
+    pub predictor_config: PathBuf,
+    /// DDS domain (default: `ROS_DOMAIN_ID`, else 0).
+    pub domain_id: Option<u16>,
+    /// Discovery range (default: `ROS_AUTOMATIC_DISCOVERY_RANGE`, else `ROS_LOCALHOST_ONLY=1`
+    /// → LOCALHOST, else SUBNET as in ROS 2).
+    pub discovery_range: Option<DiscoveryRange>,
+    /// Topic names.
+    pub topics: Topics,
+    /// `frame_id` of published headers.
+    pub frame_id: String,
+    /// Touchdown model.
+    pub touchdown_model: TouchdownModel,
+    /// Re-prediction thresholds.
+    pub thresholds: Thresholds,
+    /// Predictions started per second at most.
+    pub max_rate_hz: f64,
+    /// Input acceptance.
+    pub input: InputLimits,
+}
+
+impl Default for NodeConfig {
+    fn default() -> Self {
+        NodeConfig {
+            predictor_config: PathBuf::from("paper_disc.yaml"),
+            domain_id: None,
+            discovery_range: None,
+            topics: Topics::default(),
+            frame_id: "surface".into(),
+            touchdown_model: TouchdownModel::Constant,
+            thresholds: Thresholds::default(),
+            max_rate_hz: 1.0,
+            input: InputLimits::default(),
+        }
+    }
+}
+
+fn invalid(key: &str, value: impl ToString, requirement: &str) -> ConfigError {
+    ConfigError::Invalid {
+        key: key.into(),
+        value: value.to_string(),
+        requirement: requirement.into(),
+    }
+}
+
+impl NodeConfig {
+    /// Parses YAML and validates it (`origin` names it in errors).
+    pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
+        let cfg: NodeConfig = serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Reads a file; `predictor_config` is made relative to it.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        let mut cfg = Self::from_yaml(&text, &path.display().to_string())?;
+        if cfg.predictor_config.is_relative() {
+            let base = path.parent().unwrap_or(Path::new("."));
+            cfg.predictor_config = base.join(&cfg.predictor_config);
+        }
+        Ok(cfg)
+    }
+
+    /// Checks every value; the error names the key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        let positive = |key: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(key, v, "must be finite and > 0"))
+            }
+        };
+        positive("thresholds.speed_mps", self.thresholds.speed_mps)?;
+        positive("thresholds.angle_deg", self.thresholds.angle_deg)?;
+        positive("thresholds.attitude_deg", self.thresholds.attitude_deg)?;
+        positive("max_rate_hz", self.max_rate_hz)?;
+        positive("input.max_future_s", self.input.max_future_s)?;
+        positive("input.max_age_s", self.input.max_age_s)?;
+        let tol = self.input.quaternion_norm_tolerance;
+        if !(tol.is_finite() && tol > 0.0 && tol < 0.5) {
+            return Err(invalid(
+                "input.quaternion_norm_tolerance",
+                tol,
+                "must be in (0, 0.5)",
+            ));
+        }
+        if let Some(d) = self.domain_id {
+            if d > 232 {
+                return Err(invalid(
+                    "domain_id",
+                    d,
+                    "must be 0..=232 (DDS port mapping)",
+                ));
+            }
+        }
+        let t = &self.topics;
+        for (key, name) in [
+            ("topics.velocity", &t.velocity),
+            ("topics.attitude", &t.attitude),
+            ("topics.altitude", &t.altitude),
+            ("topics.prediction", &t.prediction),
+            ("topics.height_histogram", &t.height_histogram),
+            ("topics.diagnostics", &t.diagnostics),
+        ] {
+            split_topic(name).map_err(|why| invalid(key, name, &why))?;
+        }
+        Ok(())
+    }
+
+    /// The domain: this config's, else `ROS_DOMAIN_ID`, else 0.
+    pub fn resolved_domain(&self) -> Result<u16, ConfigError> {
+        if let Some(d) = self.domain_id {
+            return Ok(d);
+        }
+        match std::env::var("ROS_DOMAIN_ID") {
+            Ok(s) if !s.trim().is_empty() => match s.trim().parse::<u16>() {
+                Ok(d) if d <= 232 => Ok(d),
+                _ => Err(invalid("ROS_DOMAIN_ID", s, "must be an integer 0..=232")),
+            },
+            _ => Ok(0),
+        }
+    }
+
+    /// The discovery range: this config's, else the ROS 2 environment variables.
+    pub fn resolved_discovery(&self) -> Result<DiscoveryRange, ConfigError> {
+        if let Some(r) = self.discovery_range {
+            return Ok(r);
+        }
+        if let Ok(s) = std::env::var("ROS_AUTOMATIC_DISCOVERY_RANGE") {
+            match s.trim().to_ascii_uppercase().as_str() {
+                "" | "SYSTEM_DEFAULT" => {}
+                "LOCALHOST" => return Ok(DiscoveryRange::Localhost),
+                "SUBNET" => return Ok(DiscoveryRange::Subnet),
+                "OFF" => return Ok(DiscoveryRange::Off),
+                _ => {
+                    return Err(invalid(
+                        "ROS_AUTOMATIC_DISCOVERY_RANGE",
+                        s,
+                        "must be LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT",
+                    ));
+                }
+            }
+        }
+        if std::env::var("ROS_LOCALHOST_ONLY").is_ok_and(|s| s.trim() == "1") {
+            return Ok(DiscoveryRange::Localhost);
+        }
+        Ok(DiscoveryRange::Subnet)
+    }
+}
+
+/// Splits an absolute ROS topic name `/a/b/c` into namespace `/a/b` and base name `c`.
+pub fn split_topic(name: &str) -> Result<(String, String), String> {
+    if !name.starts_with('/') || name.ends_with('/') || name.contains("//") {
+        return Err("must be an absolute ROS name like /lander/velocity".into());
+    }
+    let ok = |part: &str| {
+        !part.is_empty()
+            && part.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+            && !part.starts_with(|c: char| c.is_ascii_digit())
+    };
+    if !name[1..].split('/').all(ok) {
+        return Err(
+            "each part must be letters, digits, underscores, not starting with a digit".into(),
+        );
+    }
+    let i = name.rfind('/').unwrap_or(0);
+    let ns = if i == 0 {
+        "/".to_string()
+    } else {
+        name[..i].to_string()
+    };
+    Ok((ns, name[i + 1..].to_string()))
+}

@@ -1,0 +1,388 @@
+//! From the lander's latest messages to a touchdown the predictor can run, or a reason to
+//! refuse: pure logic, no DDS, so that every rule is unit-tested.
+
+use nalgebra::{Quaternion as NQuaternion, UnitQuaternion};
+
+use super::config::{InputLimits, Thresholds, TouchdownModel};
+use super::msgs::{Quaternion, QuaternionStamped, Range, Time, TwistStamped, Vector3};
+use crate::config::TouchdownConfig;
+use crate::dem::Vec3;
+use crate::predict::Touchdown;
+
+/// The newest accepted message of each input.
+#[derive(Clone, Debug, Default)]
+pub struct Inputs {
+    /// Velocity.
+    pub velocity: Option<TwistStamped>,
+    /// Attitude.
+    pub attitude: Option<QuaternionStamped>,
+    /// Height above the surface.
+    pub altitude: Option<Range>,
+}
+
+/// A touchdown ready to predict, with what the message reports as used.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Candidate {
+    /// For the predictor.
+    pub touchdown: Touchdown,
+    /// Stamp of the newest input used.
+    pub stamp: Time,
+    /// Touchdown velocity as used, m/s.
+    pub velocity: Vector3,
+    /// Attitude as used (normalised).
+    pub attitude: Quaternion,
+}
+
+/// Why an input was refused.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rejection {
+    /// What is wrong, naming the input.
+    pub message: String,
+    /// The velocity in the message (as received) for the report.
+    pub velocity: Vector3,
+    /// The attitude in the message (as received).
+    pub attitude: Quaternion,
+    /// The stamp of the offending message.
+    pub stamp: Time,
+}
+
+/// The rules.
+#[derive(Clone, Debug)]
+pub struct InputRules {
+    /// Stamps and quaternion norm.
+    pub limits: InputLimits,
+    /// Speed, angle and tilt limits (the predictor's).
+    pub touchdown: TouchdownConfig,
+    /// Touchdown model.
+    pub model: TouchdownModel,
+    /// Gravity for the free-fall model, m/s².
+    pub gravity_mps2: f64,
+}
+
+fn stamp_check(limits: &InputLimits, what: &str, stamp: Time, now_s: f64) -> Result<(), String> {
+    let t = stamp.as_secs_f64();
+    if t > now_s + limits.max_future_s {
+        return Err(format!(
+            "{what}: stamp {t:.3} s is {:.3} s in the future (limit {} s)",
+            t - now_s,
+            limits.max_future_s
+        ));
+    }
+    if t < now_s - limits.max_age_s {
+        return Err(format!(
+            "{what}: stamp {t:.3} s is {:.3} s old (limit {} s)",
+            now_s - t,
+            limits.max_age_s
+        ));
+    }
+    Ok(())
+}
+
+impl InputRules {
+    /// Checks one velocity message on arrival.
+    pub fn check_velocity(&self, m: &TwistStamped, now_s: f64) -> Result<(), String> {
+        let v = m.twist.linear;
+        if ![v.x, v.y, v.z].iter().all(|c| c.is_finite()) {
+            return Err(format!(
+                "velocity: twist.linear ({}, {}, {}) is not finite",
+                v.x, v.y, v.z
+            ));
+        }
+        stamp_check(&self.limits, "velocity", m.header.stamp, now_s)
+    }
+
+    /// Checks one attitude message on arrival.
+    pub fn check_attitude(&self, m: &QuaternionStamped, now_s: f64) -> Result<(), String> {
+        let q = m.quaternion;
+        if ![q.x, q.y, q.z, q.w].iter().all(|c| c.is_finite()) {
+            return Err(format!(
+                "attitude: quaternion ({}, {}, {}, {}) is not finite",
+                q.x, q.y, q.z, q.w
+            ));
+        }
+        let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+        if (n - 1.0).abs() > self.limits.quaternion_norm_tolerance {
+            return Err(format!(
+                "attitude: quaternion norm {n:.6} is not 1 within {} (a zero quaternion is no attitude)",
+                self.limits.quaternion_norm_tolerance
+            ));
+        }
+        stamp_check(&self.limits, "attitude", m.header.stamp, now_s)
+    }
+
+    /// Checks one altitude message on arrival.
+    pub fn check_altitude(&self, m: &Range, now_s: f64) -> Result<(), String> {
+        if !m.range.is_finite() || m.range < 0.0 {
+            return Err(format!(
+                "altitude: range {} must be finite and >= 0",
+                m.range
+            ));
+        }
+        stamp_check(&self.limits, "altitude", m.header.stamp, now_s)
+    }
+
+    /// The touchdown the inputs imply, or why not.
+    pub fn candidate(&self, inputs: &Inputs, now_s: f64) -> Result<Candidate, Rejection> {
+        let vel = inputs.velocity.as_ref();
+        let v_msg = vel.map(|m| m.twist.linear).unwrap_or_default();
+        let q_msg = inputs
+            .attitude
+            .as_ref()
+            .map(|m| m.quaternion)
+            .unwrap_or_default();
+        let reject = |message: String, stamp: Time| Rejection {
+            message,
+            velocity: v_msg,
+            attitude: q_msg,
+            stamp,
+        };
+        let Some(vel) = vel else {
+            return Err(reject("no velocity received yet".into(), Time::default()));
+        };
+        let stamp_v = vel.header.stamp;
+        let Some(att) = inputs.attitude.as_ref() else {
+            return Err(reject(
+                "attitude missing: no /lander/attitude message received".into(),
+                stamp_v,
+            ));
+        };
+        if let Err(e) = stamp_check(&self.limits, "attitude", att.header.stamp, now_s) {
+            return Err(reject(format!("attitude missing (stale): {e}"), stamp_v));
+        }
+        let mut newest = if att.header.stamp.as_secs_f64() > stamp_v.as_secs_f64() {
+            att.header.stamp
+        } else {
+            stamp_v
+        };
+        let mut v = Vec3::new(v_msg.x, v_msg.y, v_msg.z);
+        if self.model == TouchdownModel::FreeFall {
+            let Some(alt) = inputs.altitude.as_ref() else {
+                return Err(reject(
+                    "touchdown_model free_fall needs /lander/altitude: none received".into(),
+                    stamp_v,
+                ));
+            };
+            if let Err(e) = stamp_check(&self.limits, "altitude", alt.header.stamp, now_s) {
+                return Err(reject(format!("altitude stale: {e}"), stamp_v));
+            }
+            if alt.header.stamp.as_secs_f64() > newest.as_secs_f64() {
+                newest = alt.header.stamp;
+            }
+            // Under constant gravity from height h: vz² grows by 2·g·h.
+            let h = alt.range as f64;
+            v.z = -(v.z * v.z + 2.0 * self.gravity_mps2 * h).sqrt();
+        }
+        let q = att.quaternion;
+        let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+        let qn = Quaternion {
+            x: q.x / n,
+            y: q.y / n,
+            z: q.z / n,
+            w: q.w / n,
+        };
+        let touchdown = Touchdown {
+            velocity_mps: v,
+            attitude_wxyz: [qn.w, qn.x, qn.y, qn.z],
+        };
+        if let Err(e) = touchdown.validate(&self.touchdown) {
+            return Err(reject(format!("touchdown refused: {e}"), newest));
+        }
+        Ok(Candidate {
+            touchdown,
+            stamp: newest,
+            velocity: Vector3 {
+                x: v.x,
+                y: v.y,
+                z: v.z,
+            },
+            attitude: qn,
+        })
+    }
+}
+
+/// True if `new` differs from `old` by more than a threshold (speed, direction, attitude).
+pub fn differs(old: &Touchdown, new: &Touchdown, th: &Thresholds) -> bool {
+    let (a, b) = (old.velocity_mps, new.velocity_mps);
+    if (a.norm() - b.norm()).abs() > th.speed_mps {
+        return true;
+    }
+    let cos = (a.dot(&b) / (a.norm() * b.norm())).clamp(-1.0, 1.0);
+    if cos.acos().to_degrees() > th.angle_deg {
+        return true;
+    }
+    let qa = unit(old.attitude_wxyz);
+    let qb = unit(new.attitude_wxyz);
+    qa.angle_to(&qb).to_degrees() > th.attitude_deg
+}
+
+fn unit(q: [f64; 4]) -> UnitQuaternion<f64> {
+    UnitQuaternion::new_normalize(NQuaternion::new(q[0], q[1], q[2], q[3]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ros::msgs::{Header, Twist};
+
+    fn rules(model: TouchdownModel) -> InputRules {
+        InputRules {
+            limits: InputLimits::default(),
+            touchdown: TouchdownConfig::default(),
+            model,
+            gravity_mps2: 1.62,
+        }
+    }
+
+    fn at(t: f64) -> Header {
+        Header {
+            stamp: Time::from_secs_f64(t),
+            frame_id: "surface".into(),
+        }
+    }
+
+    fn vel(t: f64, x: f64, y: f64, z: f64) -> TwistStamped {
+        TwistStamped {
+            header: at(t),
+            twist: Twist {
+                linear: Vector3 { x, y, z },
+                angular: Vector3::default(),
+            },
+        }
+    }
+
+    fn att(t: f64, w: f64, x: f64, y: f64, z: f64) -> QuaternionStamped {
+        QuaternionStamped {
+            header: at(t),
+            quaternion: Quaternion { x, y, z, w },
+        }
+    }
+
+    const NOW: f64 = 1.8e9;
+
+    #[test]
+    fn a_valid_descent_gives_its_touchdown() {
+        let r = rules(TouchdownModel::Constant);
+        let inputs = Inputs {
+            velocity: Some(vel(NOW, 0.0, 0.0, -2.0)),
+            attitude: Some(att(NOW - 0.1, 1.0, 0.0, 0.0, 0.0)),
+            altitude: None,
+        };
+        let c = r.candidate(&inputs, NOW).unwrap();
+        assert_eq!(c.touchdown.velocity_mps, Vec3::new(0.0, 0.0, -2.0));
+        assert!((c.stamp.as_secs_f64() - NOW).abs() < 1e-6);
+    }
+
+    #[test]
+    fn free_fall_adds_two_g_h_to_the_vertical_speed_squared() {
+        let r = rules(TouchdownModel::FreeFall);
+        let inputs = Inputs {
+            velocity: Some(vel(NOW, 0.5, 0.0, -1.0)),
+            attitude: Some(att(NOW, 1.0, 0.0, 0.0, 0.0)),
+            altitude: Some(Range {
+                header: at(NOW),
+                range: 0.5,
+                ..Range::default()
+            }),
+        };
+        let c = r.candidate(&inputs, NOW).unwrap();
+        let vz = -(1.0f64 + 2.0 * 1.62 * 0.5).sqrt();
+        assert!((c.touchdown.velocity_mps.z - vz).abs() < 1e-7);
+        assert_eq!(c.touchdown.velocity_mps.x, 0.5);
+        // Without an altitude, free fall refuses.
+        let no_alt = Inputs {
+            altitude: None,
+            ..inputs
+        };
+        assert!(
+            r.candidate(&no_alt, NOW)
+                .unwrap_err()
+                .message
+                .contains("altitude")
+        );
+    }
+
+    #[test]
+    fn every_kind_of_bad_input_is_refused_with_a_reason() {
+        let r = rules(TouchdownModel::Constant);
+        assert!(
+            r.check_velocity(&vel(NOW, f64::NAN, 0.0, -2.0), NOW)
+                .unwrap_err()
+                .contains("not finite")
+        );
+        assert!(
+            r.check_velocity(&vel(NOW, f64::INFINITY, 0.0, -2.0), NOW)
+                .is_err()
+        );
+        assert!(
+            r.check_velocity(&vel(NOW + 10.0, 0.0, 0.0, -2.0), NOW)
+                .unwrap_err()
+                .contains("future")
+        );
+        assert!(
+            r.check_velocity(&vel(NOW - 100.0, 0.0, 0.0, -2.0), NOW)
+                .unwrap_err()
+                .contains("old")
+        );
+        assert!(
+            r.check_attitude(&att(NOW, 0.0, 0.0, 0.0, 0.0), NOW)
+                .unwrap_err()
+                .contains("norm")
+        );
+        assert!(
+            r.check_attitude(&att(NOW, 1.1, 0.0, 0.0, 0.0), NOW)
+                .is_err()
+        );
+        assert!(r.check_attitude(&att(NOW, 1.0, 0.0, 0.0, 0.0), NOW).is_ok());
+        let with = |v: TwistStamped, a: Option<QuaternionStamped>| Inputs {
+            velocity: Some(v),
+            attitude: a,
+            altitude: None,
+        };
+        let ok_att = Some(att(NOW, 1.0, 0.0, 0.0, 0.0));
+        let msg = |i: &Inputs| r.candidate(i, NOW).unwrap_err().message;
+        assert!(msg(&with(vel(NOW, 0.0, 0.0, 2.0), ok_att.clone())).contains("downwards"));
+        assert!(msg(&with(vel(NOW, 0.0, 0.0, -500.0), ok_att.clone())).contains("max_speed"));
+        assert!(msg(&with(vel(NOW, 0.0, 0.0, 0.0), ok_att.clone())).contains("> 0"));
+        assert!(msg(&with(vel(NOW, 0.0, 0.0, -2.0), None)).contains("attitude missing"));
+        let stale = Some(att(NOW - 100.0, 1.0, 0.0, 0.0, 0.0));
+        assert!(msg(&with(vel(NOW, 0.0, 0.0, -2.0), stale)).contains("stale"));
+        // 60° tilt about x, beyond the default 30°.
+        let (s, c) = (30f64.to_radians().sin(), 30f64.to_radians().cos());
+        let tilted = Some(att(NOW, c, s, 0.0, 0.0));
+        assert!(msg(&with(vel(NOW, 0.0, 0.0, -2.0), tilted)).contains("tilt"));
+    }
+
+    #[test]
+    fn small_changes_do_not_trigger_a_new_prediction() {
+        let th = Thresholds::default();
+        let td = |v: [f64; 3], q: [f64; 4]| Touchdown {
+            velocity_mps: Vec3::new(v[0], v[1], v[2]),
+            attitude_wxyz: q,
+        };
+        let base = td([0.0, 0.0, -2.0], [1.0, 0.0, 0.0, 0.0]);
+        assert!(!differs(
+            &base,
+            &td([0.0, 0.0, -2.05], [1.0, 0.0, 0.0, 0.0]),
+            &th
+        ));
+        assert!(differs(
+            &base,
+            &td([0.0, 0.0, -2.2], [1.0, 0.0, 0.0, 0.0]),
+            &th
+        ));
+        // 5° of direction change at the same speed.
+        let a = 5f64.to_radians();
+        assert!(differs(
+            &base,
+            &td([2.0 * a.sin(), 0.0, -2.0 * a.cos()], [1.0, 0.0, 0.0, 0.0]),
+            &th
+        ));
+        // 1° and 4° of attitude change.
+        let q = |deg: f64| {
+            let h = 0.5 * deg.to_radians();
+            [h.cos(), h.sin(), 0.0, 0.0]
+        };
+        assert!(!differs(&base, &td([0.0, 0.0, -2.0], q(1.0)), &th));
+        assert!(differs(&base, &td([0.0, 0.0, -2.0], q(4.0)), &th));
+    }
+}

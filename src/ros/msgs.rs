@@ -1,0 +1,298 @@
+//! The ROS 2 messages the node reads and writes, as serde structs whose field order is the
+//! `.msg` order (ROS 2's CDR serialization is the fields in order, see
+//! `../shared/reference/ros2-mcap-notes.md`). `lunar_dust_msgs` mirrors `msg/msg/*.msg`; a test
+//! decodes the Rust serialization with a decoder driven by those files, so the two cannot drift.
+
+use serde::{Deserialize, Serialize};
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Time {
+    /// Seconds since the epoch.
+    pub sec: i32,
+    /// Nanoseconds within the second.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// From seconds since the epoch (floor to the nanosecond).
+    pub fn from_secs_f64(t: f64) -> Self {
+        let sec = t.floor();
+        let nanosec = ((t - sec) * 1e9).floor().clamp(0.0, 999_999_999.0) as u32;
+        Time {
+            sec: sec.clamp(i32::MIN as f64, i32::MAX as f64) as i32,
+            nanosec,
+        }
+    }
+
+    /// Seconds since the epoch.
+    pub fn as_secs_f64(&self) -> f64 {
+        self.sec as f64 + self.nanosec as f64 * 1e-9
+    }
+
+    /// Wall-clock now.
+    pub fn now() -> Self {
+        let d = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap_or_default();
+        Time {
+            sec: d.as_secs().min(i32::MAX as u64) as i32,
+            nanosec: d.subsec_nanos(),
+        }
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Header {
+    /// Stamp.
+    pub stamp: Time,
+    /// Frame.
+    pub frame_id: String,
+}
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Quaternion` (x, y, z, w order, as in ROS).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+impl Default for Quaternion {
+    fn default() -> Self {
+        Quaternion {
+            x: 0.0,
+            y: 0.0,
+            z: 0.0,
+            w: 1.0,
+        }
+    }
+}
+
+/// `geometry_msgs/msg/Twist`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Twist {
+    /// Linear velocity, m/s.
+    pub linear: Vector3,
+    /// Angular velocity, rad/s.
+    pub angular: Vector3,
+}
+
+/// `geometry_msgs/msg/TwistStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TwistStamped {
+    /// Header.
+    pub header: Header,
+    /// Twist.
+    pub twist: Twist,
+}
+
+/// `geometry_msgs/msg/QuaternionStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct QuaternionStamped {
+    /// Header.
+    pub header: Header,
+    /// Orientation.
+    pub quaternion: Quaternion,
+}
+
+/// `sensor_msgs/msg/Range` (the fields up to `range`; later distributions append `variance`,
+/// which a reader of this struct ignores).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Range {
+    /// Header.
+    pub header: Header,
+    /// ULTRASOUND = 0, INFRARED = 1.
+    pub radiation_type: u8,
+    /// rad.
+    pub field_of_view: f32,
+    /// m.
+    pub min_range: f32,
+    /// m.
+    pub max_range: f32,
+    /// Height above the surface, m.
+    pub range: f32,
+}
+
+/// `diagnostic_msgs/msg/KeyValue`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct KeyValue {
+    /// Key.
+    pub key: String,
+    /// Value.
+    pub value: String,
+}
+
+/// `diagnostic_msgs/msg/DiagnosticStatus`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticStatus {
+    /// OK = 0, WARN = 1, ERROR = 2, STALE = 3.
+    pub level: u8,
+    /// Name.
+    pub name: String,
+    /// Message.
+    pub message: String,
+    /// Hardware id.
+    pub hardware_id: String,
+    /// Values.
+    pub values: Vec<KeyValue>,
+}
+
+impl DiagnosticStatus {
+    /// Level OK.
+    pub const OK: u8 = 0;
+    /// Level WARN.
+    pub const WARN: u8 = 1;
+    /// Level ERROR.
+    pub const ERROR: u8 = 2;
+}
+
+/// `diagnostic_msgs/msg/DiagnosticArray`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DiagnosticArray {
+    /// Header.
+    pub header: Header,
+    /// Status entries.
+    pub status: Vec<DiagnosticStatus>,
+}
+
+/// `lunar_dust_msgs/msg/HeightHistogram`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct HeightHistogram {
+    /// Seconds after first lander-surface contact.
+    pub time_s: f64,
+    /// Band edges, ascending, one more than `counts`, m (height of a grain's lowest point
+    /// above the undisturbed surface).
+    pub bin_edges_m: Vec<f64>,
+    /// Levitated grains per band.
+    pub counts: Vec<u32>,
+}
+
+/// `lunar_dust_msgs/msg/DustPrediction`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DustPrediction {
+    /// Stamp of the newest input used; frame: the surface frame.
+    pub header: Header,
+    /// Touchdown velocity used, m/s, surface frame.
+    pub touchdown_velocity: Vector3,
+    /// Attitude used.
+    pub attitude: Quaternion,
+    /// [`DustPrediction::STATUS_OK`], `STATUS_REJECTED_INPUT` or `STATUS_FAILED`.
+    pub status: u8,
+    /// Why, when status is not OK.
+    pub message: String,
+    /// m.
+    pub max_height_m: f64,
+    /// s.
+    pub max_height_time_s: f64,
+    /// Grains.
+    pub peak_levitated_count: u32,
+    /// s.
+    pub peak_time_s: f64,
+    /// H of the fit N(h) ~ exp(−h/H) at peak count, m.
+    pub scale_height_m: f64,
+    /// Sample times of the three series, s.
+    pub time_s: Vec<f64>,
+    /// Grains.
+    pub levitated_count: Vec<u32>,
+    /// m.
+    pub max_height_series_m: Vec<f64>,
+    /// m/s.
+    pub mean_vz_mps: Vec<f64>,
+    /// Snapshots; the last one is at peak count.
+    pub snapshots: Vec<HeightHistogram>,
+}
+
+impl DustPrediction {
+    /// The prediction ran.
+    pub const STATUS_OK: u8 = 0;
+    /// The input was refused; `message` says why.
+    pub const STATUS_REJECTED_INPUT: u8 = 1;
+    /// The prediction failed; `message` says why.
+    pub const STATUS_FAILED: u8 = 2;
+}
+
+impl HeightHistogram {
+    /// From a prediction's histogram.
+    pub fn from_histogram(h: &crate::stats::Histogram) -> Self {
+        let mut edges: Vec<f64> = h.band_bottom_m.clone();
+        edges.push(h.band_bottom_m.last().map_or(h.band_m, |b| b + h.band_m));
+        HeightHistogram {
+            time_s: h.time_s,
+            bin_edges_m: edges,
+            counts: h
+                .count
+                .iter()
+                .map(|&c| c.min(u32::MAX as usize) as u32)
+                .collect(),
+        }
+    }
+}
+
+impl DustPrediction {
+    /// The message of a finished prediction.
+    pub fn from_prediction(
+        p: &crate::predict::Prediction,
+        header: Header,
+        velocity: Vector3,
+        attitude: Quaternion,
+    ) -> Self {
+        let count = |c: usize| c.min(u32::MAX as usize) as u32;
+        DustPrediction {
+            header,
+            touchdown_velocity: velocity,
+            attitude,
+            status: Self::STATUS_OK,
+            message: String::new(),
+            max_height_m: p.max_height_m,
+            max_height_time_s: p.max_height_time_s,
+            peak_levitated_count: count(p.peak_levitated_count),
+            peak_time_s: p.peak_time_s,
+            scale_height_m: p.scale_height_m,
+            time_s: p.time_s.clone(),
+            levitated_count: p.levitated_count.iter().map(|&c| count(c)).collect(),
+            max_height_series_m: p.max_height_series_m.clone(),
+            mean_vz_mps: p.mean_vz_mps.clone(),
+            snapshots: p
+                .snapshots
+                .iter()
+                .map(HeightHistogram::from_histogram)
+                .collect(),
+        }
+    }
+
+    /// A message refusing (`STATUS_REJECTED_INPUT`) or reporting a failure (`STATUS_FAILED`).
+    pub fn not_ok(
+        status: u8,
+        message: String,
+        header: Header,
+        velocity: Vector3,
+        attitude: Quaternion,
+    ) -> Self {
+        DustPrediction {
+            header,
+            touchdown_velocity: velocity,
+            attitude,
+            status,
+            message,
+            ..Default::default()
+        }
+    }
+}

@@ -1,0 +1,380 @@
+#!/usr/bin/env python3
+"""Interop test peer: a Cyclone DDS (Python) stand-in for a ROS 2 user of the dust node.
+
+It speaks plain DDS with ROS 2 naming (topic `rt/<name>`, type `pkg::msg::dds_::Name_`) and
+classic XCDR1 little-endian payloads, exactly as a ROS 2 node on rmw_cyclonedds would:
+
+* writes `rt/lander/velocity` (geometry_msgs/TwistStamped) and `rt/lander/attitude`
+  (geometry_msgs/QuaternionStamped): reliable, volatile, keep last 10;
+* reads `rt/dust/prediction` (lunar_dust_msgs/DustPrediction) and `rt/dust/height_histogram`
+  (lunar_dust_msgs/HeightHistogram): reliable, transient local, keep last 1.
+
+Usage (always inside a loopback-only network namespace, see README/report):
+
+    python3 peer.py --domain N --vx 0 --vy 0 --vz -2.0 --qw 1 --qx 0 --qy 0 --qz 0 \
+        --count K --period-s 0.2 --wait-s T [--bad nan|up|zeroquat]
+
+Stdout: exactly one JSON line
+    {"predictions": [...], "histograms": [...],
+     "first_publish_wall_s": float|null, "first_prediction_wall_s": float|null}
+(each prediction also carries "received_wall_s", when it arrived)
+with every field of every received sample (nested dicts, sequences as lists). Non-finite
+floats (NaN, +-inf) are written as null so the line is strict JSON.
+Exit code: 0 if at least one DustPrediction was received, 3 if not. Logs go to stderr.
+
+Requires `python3 -m pip install cyclonedds==11.0.1`. When CYCLONEDDS_URI is unset it points
+it at cyclonedds-loopback.xml next to this file (lo only, no multicast, unicast peer
+127.0.0.1, participant index auto).
+"""
+
+
+import argparse
+import dataclasses
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import field
+from typing import Any, List
+
+_HERE = os.path.dirname(os.path.abspath(__file__))
+# Must be in the environment before the first DomainParticipant is created.
+os.environ.setdefault(
+    "CYCLONEDDS_URI", "file://" + os.path.join(_HERE, "cyclonedds-loopback.xml")
+)
+
+from cyclonedds.core import Policy, Qos  # noqa: E402
+from cyclonedds.domain import DomainParticipant  # noqa: E402
+from cyclonedds.internal import InvalidSample  # noqa: E402
+from cyclonedds.idl import IdlStruct  # noqa: E402
+from cyclonedds.idl.annotations import final  # noqa: E402
+from cyclonedds.idl.types import float64, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.pub import DataWriter, Publisher  # noqa: E402
+from cyclonedds.sub import DataReader, Subscriber  # noqa: E402
+from cyclonedds.topic import Topic  # noqa: E402
+from cyclonedds.util import duration  # noqa: E402
+
+
+def log(*args: Any) -> None:
+    print("[peer]", *args, file=sys.stderr, flush=True)
+
+
+# ---------------------------------------------------------------------------------------------
+# ROS 2 message types, DDS naming. All @final (ROS 2 IDL structs are final), which makes the
+# Python binding's native representation XCDR1; the writers additionally pin XCDR1 through the
+# DataRepresentation QoS. Field order is the .msg order.
+# ---------------------------------------------------------------------------------------------
+
+
+@final
+@dataclasses.dataclass
+class Time_(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32 = 0
+    nanosec: uint32 = 0
+
+
+@final
+@dataclasses.dataclass
+class Header_(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time_ = field(default_factory=Time_)
+    frame_id: str = ""
+
+
+@final
+@dataclasses.dataclass
+class Vector3_(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@final
+@dataclasses.dataclass
+class Quaternion_(IdlStruct, typename="geometry_msgs::msg::dds_::Quaternion_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+    w: float64 = 1.0
+
+
+@final
+@dataclasses.dataclass
+class Twist_(IdlStruct, typename="geometry_msgs::msg::dds_::Twist_"):
+    linear: Vector3_ = field(default_factory=Vector3_)
+    angular: Vector3_ = field(default_factory=Vector3_)
+
+
+@final
+@dataclasses.dataclass
+class TwistStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_"):
+    header: Header_ = field(default_factory=Header_)
+    twist: Twist_ = field(default_factory=Twist_)
+
+
+@final
+@dataclasses.dataclass
+class QuaternionStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::QuaternionStamped_"):
+    header: Header_ = field(default_factory=Header_)
+    quaternion: Quaternion_ = field(default_factory=Quaternion_)
+
+
+@final
+@dataclasses.dataclass
+class HeightHistogram_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::HeightHistogram_"):
+    time_s: float64 = 0.0
+    bin_edges_m: sequence[float64] = field(default_factory=list)
+    counts: sequence[uint32] = field(default_factory=list)
+
+
+@final
+@dataclasses.dataclass
+class DustPrediction_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::DustPrediction_"):
+    header: Header_ = field(default_factory=Header_)
+    touchdown_velocity: Vector3_ = field(default_factory=Vector3_)
+    attitude: Quaternion_ = field(default_factory=Quaternion_)
+    status: uint8 = 0
+    message: str = ""
+    max_height_m: float64 = 0.0
+    max_height_time_s: float64 = 0.0
+    peak_levitated_count: uint32 = 0
+    peak_time_s: float64 = 0.0
+    scale_height_m: float64 = 0.0
+    time_s: sequence[float64] = field(default_factory=list)
+    levitated_count: sequence[uint32] = field(default_factory=list)
+    max_height_series_m: sequence[float64] = field(default_factory=list)
+    mean_vz_mps: sequence[float64] = field(default_factory=list)
+    snapshots: sequence[HeightHistogram_] = field(default_factory=list)
+
+
+STATUS_OK = 0
+STATUS_REJECTED_INPUT = 1
+STATUS_FAILED = 2
+
+TOPIC_VELOCITY = "rt/lander/velocity"
+TOPIC_ATTITUDE = "rt/lander/attitude"
+TOPIC_PREDICTION = "rt/dust/prediction"
+TOPIC_HISTOGRAM = "rt/dust/height_histogram"
+
+# Writers emit XCDR1 only (what ROS 2 sends and expects). Readers accept XCDR1 and XCDR2.
+XCDR1_ONLY = Policy.DataRepresentation(use_cdrv0_representation=True)
+XCDR1_OR_2 = Policy.DataRepresentation(
+    use_cdrv0_representation=True, use_xcdrv2_representation=True
+)
+
+
+def _durability(name: str):
+    return {
+        "volatile": Policy.Durability.Volatile,
+        "transient_local": Policy.Durability.TransientLocal,
+    }[name]
+
+
+def input_qos(durability: str = "volatile") -> Qos:
+    """QoS of the lander inputs: reliable, volatile, keep last 10 (XCDR1)."""
+    return Qos(
+        Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
+        _durability(durability),
+        Policy.History.KeepLast(10),
+        XCDR1_ONLY,
+    )
+
+
+def output_reader_qos(durability: str = "transient_local") -> Qos:
+    """QoS of the readers of the node's outputs: reliable, transient local, keep last 1."""
+    return Qos(
+        Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
+        _durability(durability),
+        Policy.History.KeepLast(1),
+        XCDR1_OR_2,
+    )
+
+
+def to_jsonable(obj: Any) -> Any:
+    """Dataclass -> dict (nested), lists kept, non-finite floats -> None (strict JSON)."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_jsonable(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (list, tuple)):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, (bytes, bytearray)):
+        return list(obj)
+    return obj
+
+
+def stamp_now() -> Time_:
+    ns = time.time_ns()
+    return Time_(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def parse_args(argv: List[str]) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--domain", type=int, default=0)
+    p.add_argument("--vx", type=float, default=0.0)
+    p.add_argument("--vy", type=float, default=0.0)
+    p.add_argument("--vz", type=float, default=-2.0)
+    p.add_argument("--qw", type=float, default=1.0)
+    p.add_argument("--qx", type=float, default=0.0)
+    p.add_argument("--qy", type=float, default=0.0)
+    p.add_argument("--qz", type=float, default=0.0)
+    p.add_argument("--count", type=int, default=5, help="how many times to publish the inputs")
+    p.add_argument("--period-s", type=float, default=0.2, help="seconds between publications")
+    p.add_argument(
+        "--wait-s",
+        type=float,
+        default=30.0,
+        help="overall deadline, counted from the first publication",
+    )
+    p.add_argument(
+        "--bad",
+        choices=["nan", "up", "zeroquat"],
+        default=None,
+        help="nan: linear.z = NaN; up: linear.z = +|vz| (+2 if vz is 0); zeroquat: q = (0,0,0,0)",
+    )
+    p.add_argument(
+        "--match-timeout-s",
+        type=float,
+        default=5.0,
+        help="how long to wait for the node's readers to match the writers before publishing "
+        "(volatile samples written before matching are lost); publishing starts anyway after it",
+    )
+    p.add_argument(
+        "--frame-id", default="surface", help="header.frame_id of the inputs (default surface)"
+    )
+    p.add_argument(
+        "--reader-durability",
+        choices=["transient_local", "volatile"],
+        default="transient_local",
+        help="durability of the prediction/histogram readers (default transient_local)",
+    )
+    p.add_argument(
+        "--writer-durability",
+        choices=["volatile", "transient_local"],
+        default="volatile",
+        help="durability of the velocity/attitude writers (default volatile)",
+    )
+    return p.parse_args(argv)
+
+
+def main(argv: List[str]) -> int:
+    args = parse_args(argv)
+
+    vx, vy, vz = args.vx, args.vy, args.vz
+    qx, qy, qz, qw = args.qx, args.qy, args.qz, args.qw
+    if args.bad == "nan":
+        vz = float("nan")
+    elif args.bad == "up":
+        vz = abs(vz) if vz != 0.0 else 2.0
+    elif args.bad == "zeroquat":
+        qx = qy = qz = qw = 0.0
+
+    log(f"CYCLONEDDS_URI={os.environ.get('CYCLONEDDS_URI')}")
+    log(f"domain {args.domain}; v=({vx}, {vy}, {vz}) q(xyzw)=({qx}, {qy}, {qz}, {qw}); bad={args.bad}")
+
+    dp = DomainParticipant(args.domain)
+    pub = Publisher(dp)
+    sub = Subscriber(dp)
+
+    t_vel = Topic(dp, TOPIC_VELOCITY, TwistStamped_)
+    t_att = Topic(dp, TOPIC_ATTITUDE, QuaternionStamped_)
+    t_pred = Topic(dp, TOPIC_PREDICTION, DustPrediction_)
+    t_hist = Topic(dp, TOPIC_HISTOGRAM, HeightHistogram_)
+
+    w_vel = DataWriter(pub, t_vel, qos=input_qos(args.writer_durability))
+    w_att = DataWriter(pub, t_att, qos=input_qos(args.writer_durability))
+    r_pred = DataReader(sub, t_pred, qos=output_reader_qos(args.reader_durability))
+    r_hist = DataReader(sub, t_hist, qos=output_reader_qos(args.reader_durability))
+
+    predictions: List[Any] = []
+    histograms: List[Any] = []
+    first_prediction_wall_s = None
+
+    def poll() -> None:
+        nonlocal first_prediction_wall_s
+        for s in r_pred.take(N=64):
+            if isinstance(s, InvalidSample):  # instance state change (e.g. writer gone), no data
+                continue
+            if first_prediction_wall_s is None:
+                first_prediction_wall_s = time.time()
+            d = to_jsonable(s)
+            d["received_wall_s"] = time.time()
+            predictions.append(d)
+            log(f"prediction: status={s.status} message={s.message!r} "
+                f"max_height_m={s.max_height_m} series={len(s.time_s)} snapshots={len(s.snapshots)}")
+        for s in r_hist.take(N=64):
+            if isinstance(s, InvalidSample):
+                continue
+            histograms.append(to_jsonable(s))
+            log(f"histogram: time_s={s.time_s} bins={len(s.counts)}")
+
+    # Wait (bounded) until the node's input readers match, so the volatile samples are not lost.
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < args.match_timeout_s:
+        poll()
+        nv = w_vel.get_publication_matched_status().current_count
+        na = w_att.get_publication_matched_status().current_count
+        if nv > 0 and na > 0:
+            log(f"writers matched after {time.monotonic() - t0:.2f} s (velocity {nv}, attitude {na})")
+            break
+        time.sleep(0.02)
+    else:
+        log(f"warning: writers not matched after {args.match_timeout_s} s; publishing anyway")
+
+    first_publish_wall_s = None
+    published = 0
+    next_pub = time.monotonic()
+    # The deadline counts from the first publication (or from now, with --count 0).
+    deadline = None if args.count > 0 else next_pub + args.wait_s
+    while True:
+        now = time.monotonic()
+        if published < args.count and now >= next_pub:
+            header = Header_(stamp=stamp_now(), frame_id=args.frame_id)
+            w_vel.write(TwistStamped_(
+                header=header,
+                twist=Twist_(linear=Vector3_(vx, vy, vz), angular=Vector3_(0.0, 0.0, 0.0)),
+            ))
+            w_att.write(QuaternionStamped_(header=header, quaternion=Quaternion_(qx, qy, qz, qw)))
+            if first_publish_wall_s is None:
+                first_publish_wall_s = time.time()
+                deadline = now + args.wait_s
+            published += 1
+            next_pub += args.period_s
+            log(f"published inputs #{published}")
+        poll()
+        if predictions and histograms and published >= args.count:
+            break
+        if deadline is not None and time.monotonic() >= deadline:
+            if published < args.count:
+                log(f"deadline reached after {published} of {args.count} publications")
+            break
+        time.sleep(0.01)
+    poll()
+
+    # Diagnostics for QoS / discovery trouble.
+    for name, ent, inc in (
+        ("velocity writer", w_vel, w_vel.get_offered_incompatible_qos_status()),
+        ("attitude writer", w_att, w_att.get_offered_incompatible_qos_status()),
+        ("prediction reader", r_pred, r_pred.get_requested_incompatible_qos_status()),
+        ("histogram reader", r_hist, r_hist.get_requested_incompatible_qos_status()),
+    ):
+        if inc.total_count:
+            log(f"{name}: INCOMPATIBLE QoS with {inc.total_count} remote endpoint(s), "
+                f"last policy id {inc.last_policy_id}")
+    log(f"matched: prediction writers {r_pred.get_subscription_matched_status().current_count}, "
+        f"histogram writers {r_hist.get_subscription_matched_status().current_count}")
+    log(f"received {len(predictions)} prediction(s), {len(histograms)} histogram(s)")
+
+    out = {
+        "predictions": predictions,
+        "histograms": histograms,
+        "first_publish_wall_s": first_publish_wall_s,
+        "first_prediction_wall_s": first_prediction_wall_s,
+    }
+    sys.stdout.write(json.dumps(out, allow_nan=False) + "\n")
+    sys.stdout.flush()
+    return 0 if predictions else 3
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,189 @@
+//! Interoperation with a real third-party DDS implementation: Eclipse Cyclone DDS (its Python
+//! binding `cyclonedds` from PyPI, installed here if missing) publishes the lander's
+//! TwistStamped and QuaternionStamped with ROS 2 naming and decodes our DustPrediction and
+//! HeightHistogram (`tests/interop/peer.py`). The node runs as the real binary; everything
+//! inside a loopback-only network namespace.
+
+mod netns;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use lunar_dust::config::LandingConfig;
+use lunar_dust::predict::{Overrides, Predictor, Touchdown};
+use serde_json::Value;
+
+const CYCLONEDDS: &str = "cyclonedds==11.0.1";
+
+fn ensure_cyclonedds() {
+    let ok = |py: &str| {
+        Command::new(py)
+            .args(["-c", "import cyclonedds"])
+            .status()
+            .is_ok_and(|s| s.success())
+    };
+    if ok("python3") {
+        return;
+    }
+    let st = Command::new("python3")
+        .args(["-m", "pip", "install", "--quiet", CYCLONEDDS])
+        .status()
+        .expect("python3 with pip is needed for the interop peer");
+    assert!(
+        st.success() && ok("python3"),
+        "could not install {CYCLONEDDS} from PyPI"
+    );
+}
+
+/// Runs the peer; returns its JSON report and exit code.
+fn peer(domain: u16, extra: &[&str]) -> (Value, i32) {
+    let out = Command::new("python3")
+        .arg("tests/interop/peer.py")
+        .args([
+            "--domain",
+            &domain.to_string(),
+            "--count",
+            "50",
+            "--period-s",
+            "0.1",
+        ])
+        .args(extra)
+        .env(
+            "CYCLONEDDS_URI",
+            "file://".to_string()
+                + &std::fs::canonicalize("tests/interop/cyclonedds-loopback.xml")
+                    .unwrap()
+                    .display()
+                    .to_string(),
+        )
+        .stderr(Stdio::inherit())
+        .output()
+        .expect("peer.py");
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = text.lines().last().unwrap_or("{}");
+    (
+        serde_json::from_str(line).unwrap_or_else(|e| panic!("peer output {line:?}: {e}")),
+        out.status.code().unwrap_or(-1),
+    )
+}
+
+#[test]
+fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
+    if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
+        ensure_cyclonedds();
+    }
+    if !netns::enter("cyclone_dds_peer_drives_the_node_and_decodes_its_predictions") {
+        return;
+    }
+    let domain = netns::domain();
+    let node_cfg = "tests/data/node_tiny_node.yaml";
+    let landing = LandingConfig::load(Path::new("tests/data/node_tiny.yaml")).unwrap();
+    let direct = Predictor::new(landing, &mut |_| {})
+        .unwrap()
+        .predict(
+            &Touchdown {
+                velocity_mps: [0.5, 0.0, -2.0].into(),
+                attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
+            },
+            &Overrides::default(),
+            &mut |_| {},
+        )
+        .unwrap();
+
+    let mut node = Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
+        .args([
+            "node",
+            "--config",
+            node_cfg,
+            "--domain-id",
+            &domain.to_string(),
+        ])
+        .env("RUST_LOG", "lunar_dust=info")
+        .spawn()
+        .expect("node");
+
+    // A NaN velocity first: refused, with the reason, and no histogram.
+    let (bad, _) = peer(domain, &["--bad", "nan", "--wait-s", "6"]);
+    let preds = bad["predictions"].as_array().expect("predictions");
+    assert!(!preds.is_empty(), "no answer to a NaN velocity: {bad}");
+    assert!(preds.iter().all(|p| p["status"] == 1), "{bad}");
+    assert!(
+        preds
+            .iter()
+            .any(|p| p["message"].as_str().unwrap().contains("not finite")),
+        "{bad}"
+    );
+    assert!(bad["histograms"].as_array().unwrap().is_empty());
+
+    // A valid oblique descent: the prediction and histogram decode with the predictor's values.
+    let (good, code) = peer(domain, &["--vx", "0.5", "--vz", "-2.0", "--wait-s", "60"]);
+    assert_eq!(code, 0, "{good}");
+    let ok = good["predictions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["status"] == 0)
+        .unwrap_or_else(|| panic!("no OK prediction: {good}"))
+        .clone();
+    assert_eq!(ok["max_height_m"].as_f64().unwrap(), direct.max_height_m);
+    assert_eq!(
+        ok["peak_levitated_count"].as_u64().unwrap() as usize,
+        direct.peak_levitated_count
+    );
+    assert_eq!(
+        ok["scale_height_m"].as_f64().unwrap(),
+        direct.scale_height_m
+    );
+    assert_eq!(ok["time_s"].as_array().unwrap().len(), direct.time_s.len());
+    assert_eq!(ok["touchdown_velocity"]["x"].as_f64().unwrap(), 0.5);
+    assert_eq!(ok["attitude"]["w"].as_f64().unwrap(), 1.0);
+    assert_eq!(ok["header"]["frame_id"], "surface");
+    // The stamp is that of the newest input used: within the peer's publishing window.
+    let stamp = ok["header"]["stamp"]["sec"].as_f64().unwrap()
+        + 1e-9 * ok["header"]["stamp"]["nanosec"].as_f64().unwrap();
+    let first = good["first_publish_wall_s"].as_f64().unwrap();
+    assert!(
+        stamp >= first - 0.01 && stamp <= ok["received_wall_s"].as_f64().unwrap(),
+        "stamp {stamp}"
+    );
+    let peak = direct.snapshots.last().unwrap();
+    let hist = &good["histograms"].as_array().unwrap()[0];
+    let counts: Vec<usize> = hist["counts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c.as_u64().unwrap() as usize)
+        .collect();
+    assert_eq!(counts, peak.count);
+    assert_eq!(
+        hist["bin_edges_m"].as_array().unwrap().len(),
+        peak.count.len() + 1
+    );
+    let latency =
+        ok["received_wall_s"].as_f64().unwrap() - good["first_publish_wall_s"].as_f64().unwrap();
+    println!(
+        "input to published prediction through Cyclone DDS: {latency:.3} s (prediction wall time {:.3} s)",
+        direct.wall_time_s - direct.phases.bed_s
+    );
+
+    // SIGTERM: a clean exit.
+    unsafe_kill(node.id(), 15);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(s) = node.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "node did not stop on SIGTERM");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(status.success(), "node exit {status:?}");
+}
+
+fn unsafe_kill(pid: u32, sig: i32) {
+    let st = Command::new("kill")
+        .args([format!("-{sig}"), pid.to_string()])
+        .status()
+        .unwrap();
+    assert!(st.success());
+}

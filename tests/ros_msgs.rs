@@ -1,0 +1,312 @@
+//! The Rust messages against their `.msg` definitions: each is serialized the way the node
+//! sends it (ros2-client's CDR) and decoded by a decoder driven only by the `.msg` text (ours
+//! from `msg/msg/`, the standard ones as ROS 2 defines them), then compared field by field by
+//! name. A renamed, reordered, retyped, missing or extra field fails.
+
+use std::collections::HashMap;
+
+use lunar_dust::ros::msgs::*;
+use ros2_client::dds::rustdds::{CDRSerializerAdapter, no_key::SerializerAdapter};
+use serde_json::{Map, Value, json};
+
+/// The standard definitions used (ROS 2 Jazzy, comments and constants dropped).
+const STANDARD: &[(&str, &str)] = &[
+    ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"),
+    (
+        "std_msgs/Header",
+        "builtin_interfaces/Time stamp\nstring frame_id\n",
+    ),
+    ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),
+    (
+        "geometry_msgs/Quaternion",
+        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
+    ),
+    ("geometry_msgs/Twist", "Vector3 linear\nVector3 angular\n"),
+    (
+        "geometry_msgs/TwistStamped",
+        "std_msgs/Header header\nTwist twist\n",
+    ),
+    (
+        "geometry_msgs/QuaternionStamped",
+        "std_msgs/Header header\nQuaternion quaternion\n",
+    ),
+    (
+        "sensor_msgs/Range",
+        "uint8 ULTRASOUND=0\nuint8 INFRARED=1\nstd_msgs/Header header\nuint8 radiation_type\nfloat32 field_of_view\nfloat32 min_range\nfloat32 max_range\nfloat32 range\n",
+    ),
+    ("diagnostic_msgs/KeyValue", "string key\nstring value\n"),
+    (
+        "diagnostic_msgs/DiagnosticStatus",
+        "byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\nbyte level\nstring name\nstring message\nstring hardware_id\nKeyValue[] values\n",
+    ),
+    (
+        "diagnostic_msgs/DiagnosticArray",
+        "std_msgs/Header header\nDiagnosticStatus[] status\n",
+    ),
+];
+
+struct Field {
+    ty: String,
+    seq: bool,
+    name: String,
+}
+
+/// Parses `.msg` text: `type name [default]` lines; constants (`type NAME=value`), comments
+/// and blank lines skipped. Nested types are resolved against `pkg`.
+fn parse(text: &str, pkg: &str) -> Vec<Field> {
+    let mut out = Vec::new();
+    for line in text.lines() {
+        let line = line.split('#').next().unwrap().trim();
+        if line.is_empty() {
+            continue;
+        }
+        let mut parts = line.split_whitespace();
+        let (ty, name) = (parts.next().unwrap(), parts.next().expect("field name"));
+        if name.contains('=')
+            || line
+                .split_whitespace()
+                .nth(1)
+                .is_some_and(|_| ty.contains('='))
+        {
+            continue;
+        }
+        let (ty, seq) = match ty.strip_suffix("[]") {
+            Some(t) => (t, true),
+            None => (ty, false),
+        };
+        let ty = if is_primitive(ty) || ty.contains('/') {
+            ty.to_string()
+        } else {
+            format!("{pkg}/{ty}")
+        };
+        out.push(Field {
+            ty,
+            seq,
+            name: name.to_string(),
+        });
+    }
+    out
+}
+
+fn is_primitive(t: &str) -> bool {
+    matches!(
+        t,
+        "float64" | "float32" | "uint32" | "int32" | "uint8" | "byte" | "string"
+    )
+}
+
+struct Decoder<'a> {
+    b: &'a [u8],
+    pos: usize,
+    defs: &'a HashMap<String, Vec<Field>>,
+}
+
+impl Decoder<'_> {
+    fn take(&mut self, n: usize) -> &[u8] {
+        self.pos = self.pos.div_ceil(n.min(8)) * n.min(8);
+        let s = &self.b[self.pos..self.pos + n];
+        self.pos += n;
+        s
+    }
+    fn u32(&mut self) -> u32 {
+        u32::from_le_bytes(self.take(4).try_into().unwrap())
+    }
+    fn one(&mut self, ty: &str) -> Value {
+        match ty {
+            "float64" => json!(f64::from_le_bytes(self.take(8).try_into().unwrap())),
+            "float32" => json!(f32::from_le_bytes(self.take(4).try_into().unwrap()) as f64),
+            "uint32" => json!(self.u32()),
+            "int32" => json!(i32::from_le_bytes(self.take(4).try_into().unwrap())),
+            "uint8" | "byte" => json!(self.take(1)[0]),
+            "string" => {
+                let n = self.u32() as usize;
+                let s = &self.b[self.pos..self.pos + n];
+                self.pos += n;
+                assert_eq!(s.last(), Some(&0), "string without its NUL");
+                json!(std::str::from_utf8(&s[..n - 1]).unwrap())
+            }
+            nested => {
+                let defs = self.defs;
+                let fields = defs
+                    .get(nested)
+                    .unwrap_or_else(|| panic!("no definition of {nested}"));
+                let mut m = Map::new();
+                for f in fields {
+                    let v = if f.seq {
+                        let n = self.u32();
+                        Value::Array((0..n).map(|_| self.one(&f.ty)).collect())
+                    } else {
+                        self.one(&f.ty)
+                    };
+                    m.insert(f.name.clone(), v);
+                }
+                Value::Object(m)
+            }
+        }
+    }
+}
+
+fn definitions() -> HashMap<String, Vec<Field>> {
+    let mut defs = HashMap::new();
+    for (name, text) in STANDARD {
+        let pkg = name.split('/').next().unwrap();
+        defs.insert(name.to_string(), parse(text, pkg));
+    }
+    for name in ["DustPrediction", "HeightHistogram"] {
+        let path = format!("{}/msg/msg/{name}.msg", env!("CARGO_MANIFEST_DIR"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        defs.insert(
+            format!("lunar_dust_msgs/{name}"),
+            parse(&text, "lunar_dust_msgs"),
+        );
+    }
+    defs
+}
+
+/// Serializes `msg` as the node does, decodes it by the definition of `ty`, compares.
+fn round_trip<T: serde::Serialize>(msg: &T, ty: &str) {
+    let bytes = CDRSerializerAdapter::<T>::to_bytes(msg).unwrap();
+    let defs = definitions();
+    let mut d = Decoder {
+        b: &bytes,
+        pos: 0,
+        defs: &defs,
+    };
+    let decoded = d.one(ty);
+    assert_eq!(
+        d.pos,
+        bytes.len(),
+        "{ty}: trailing bytes the definition does not account for"
+    );
+    let rust = serde_json::to_value(msg).unwrap();
+    assert_eq!(decoded, rust, "{ty}: the Rust struct and the .msg disagree");
+}
+
+fn header() -> Header {
+    Header {
+        stamp: Time {
+            sec: 1_797_000_123,
+            nanosec: 456_789,
+        },
+        frame_id: "surface".into(),
+    }
+}
+
+#[test]
+fn lunar_dust_messages_match_their_msg_files() {
+    let hist = |t: f64| HeightHistogram {
+        time_s: t,
+        bin_edges_m: vec![0.0, 0.01, 0.02, 0.03],
+        counts: vec![40, 7, 1],
+    };
+    let p = DustPrediction {
+        header: header(),
+        touchdown_velocity: Vector3 {
+            x: 0.25,
+            y: -0.5,
+            z: -2.0,
+        },
+        attitude: Quaternion {
+            x: 0.1,
+            y: 0.2,
+            z: 0.3,
+            w: 0.927,
+        },
+        status: DustPrediction::STATUS_REJECTED_INPUT,
+        message: "a reason".into(),
+        max_height_m: 0.081,
+        max_height_time_s: 0.52,
+        peak_levitated_count: 1781,
+        peak_time_s: 0.164,
+        scale_height_m: 0.032,
+        time_s: vec![0.002, 0.004, 0.006],
+        levitated_count: vec![3, 17, 42],
+        max_height_series_m: vec![0.001, 0.004, 0.009],
+        mean_vz_mps: vec![0.3, 0.5, 0.45],
+        snapshots: vec![hist(0.05), hist(0.164)],
+    };
+    round_trip(&p, "lunar_dust_msgs/DustPrediction");
+    round_trip(&hist(0.1), "lunar_dust_msgs/HeightHistogram");
+}
+
+#[test]
+fn standard_messages_match_their_ros_definitions() {
+    round_trip(
+        &TwistStamped {
+            header: header(),
+            twist: Twist {
+                linear: Vector3 {
+                    x: 1.0,
+                    y: 2.0,
+                    z: -3.0,
+                },
+                angular: Vector3 {
+                    x: 0.1,
+                    y: 0.2,
+                    z: 0.3,
+                },
+            },
+        },
+        "geometry_msgs/TwistStamped",
+    );
+    round_trip(
+        &QuaternionStamped {
+            header: header(),
+            quaternion: Quaternion {
+                x: 0.5,
+                y: -0.5,
+                z: 0.5,
+                w: 0.5,
+            },
+        },
+        "geometry_msgs/QuaternionStamped",
+    );
+    round_trip(
+        &Range {
+            header: header(),
+            radiation_type: 1,
+            field_of_view: 0.5,
+            min_range: 0.25,
+            max_range: 20.0,
+            range: 3.5,
+        },
+        "sensor_msgs/Range",
+    );
+    round_trip(
+        &DiagnosticArray {
+            header: header(),
+            status: vec![DiagnosticStatus {
+                level: DiagnosticStatus::WARN,
+                name: "n".into(),
+                message: "m".into(),
+                hardware_id: "h".into(),
+                values: vec![KeyValue {
+                    key: "k".into(),
+                    value: "v".into(),
+                }],
+            }],
+        },
+        "diagnostic_msgs/DiagnosticArray",
+    );
+}
+
+/// The parser itself: a field added to a `.msg` would be seen.
+#[test]
+fn the_msg_parser_sees_every_field_and_skips_constants() {
+    let f = parse(
+        "uint8 A=1\nstd_msgs/Header header # c\n\nfloat64[] xs\nHeightHistogram h\n",
+        "p",
+    );
+    let names: Vec<_> = f
+        .iter()
+        .map(|f| (f.ty.as_str(), f.seq, f.name.as_str()))
+        .collect();
+    assert_eq!(
+        names,
+        vec![
+            ("std_msgs/Header", false, "header"),
+            ("float64", true, "xs"),
+            ("p/HeightHistogram", false, "h")
+        ]
+    );
+}
