@@ -219,6 +219,8 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
     p.add_argument("--qy", type=float, default=0.0)
     p.add_argument("--qz", type=float, default=0.0)
     p.add_argument("--count", type=int, default=5, help="how many times to publish the inputs")
+    p.add_argument("--ramp-vz-mps-per-s", type=float, default=0.0,
+                   help="change vz by this much per second of publishing (a descent that speeds up)")
     p.add_argument("--period-s", type=float, default=0.2, help="seconds between publications")
     p.add_argument(
         "--wait-s",
@@ -330,9 +332,10 @@ def main(argv: List[str]) -> int:
         now = time.monotonic()
         if published < args.count and now >= next_pub:
             header = Header_(stamp=stamp_now(), frame_id=args.frame_id)
+            vz_now = vz + args.ramp_vz_mps_per_s * (published * args.period_s)
             w_vel.write(TwistStamped_(
                 header=header,
-                twist=Twist_(linear=Vector3_(vx, vy, vz), angular=Vector3_(0.0, 0.0, 0.0)),
+                twist=Twist_(linear=Vector3_(vx, vy, vz_now), angular=Vector3_(0.0, 0.0, 0.0)),
             ))
             w_att.write(QuaternionStamped_(header=header, quaternion=Quaternion_(qx, qy, qz, qw)))
             if first_publish_wall_s is None:
@@ -340,7 +343,8 @@ def main(argv: List[str]) -> int:
                 deadline = now + args.wait_s
             published += 1
             next_pub += args.period_s
-            log(f"published inputs #{published}")
+            if published <= 10 or published % 500 == 0:
+                log(f"published inputs #{published}")
         poll()
         if predictions and histograms and published >= args.count:
             break
