@@ -113,6 +113,25 @@ fn node_predicts_for_valid_input_and_rejects_bad_input() {
             .create_subscription::<DustPrediction>(&pt, Some(latched.clone()))
             .unwrap();
         let mut preds = Box::pin(pred_sub.async_stream());
+        // Diagnostics, collected in the background for the whole test.
+        let dt = peer
+            .create_topic(
+                &Name::new("/", "diagnostics").unwrap(),
+                MessageTypeName::new("diagnostic_msgs", "DiagnosticArray"),
+                &reliable,
+            )
+            .unwrap();
+        let diag_sub = peer
+            .create_subscription::<DiagnosticArray>(&dt, Some(reliable.clone()))
+            .unwrap();
+        let diags = std::sync::Arc::new(std::sync::Mutex::new(Vec::<DiagnosticArray>::new()));
+        let sink = diags.clone();
+        tokio::spawn(async move {
+            let mut s = Box::pin(diag_sub.async_stream());
+            while let Some(Ok((d, _))) = s.next().await {
+                sink.lock().unwrap().push(d);
+            }
+        });
 
         let velocity = |z: f64, x: f64, dt: f64| TwistStamped {
             header: stamped(now() + dt),
@@ -230,6 +249,34 @@ fn node_predicts_for_valid_input_and_rejects_bad_input() {
             }
         );
         assert_eq!(ok.header.frame_id, "surface");
+        // Diagnostics keep coming (1 Hz, also while predicting) and report the rejections as a
+        // warning; wait for one that has counted all nine kinds above.
+        let status = |d: &DiagnosticArray| d.status[0].clone();
+        let rejected = |d: &DiagnosticArray| {
+            status(d)
+                .values
+                .iter()
+                .find(|v| v.key == "rejected_inputs")
+                .and_then(|v| v.value.parse::<u64>().ok())
+                .unwrap_or(0)
+        };
+        let deadline = Instant::now() + Duration::from_secs(15);
+        while !diags.lock().unwrap().iter().any(|d| rejected(d) >= 9) {
+            assert!(
+                Instant::now() < deadline,
+                "no diagnostic counting the rejections"
+            );
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        let diags = diags.lock().unwrap().clone();
+        assert!(diags.len() >= 2, "{} diagnostics", diags.len());
+        assert!(
+            diags
+                .iter()
+                .any(|d| status(d).level == DiagnosticStatus::WARN
+                    && status(d).message.contains("input rejected")),
+            "no WARN diagnostic for rejected input"
+        );
         let _ = stop_tx.send(());
         node_task.await.unwrap().unwrap();
     });

@@ -1,0 +1,60 @@
+//! The node's configuration: bad YAML refused with the key, and the ROS 2 environment
+//! variables resolved as ROS 2 does (one test, so the variables are not raced).
+
+use lunar_dust::ros::config::{DiscoveryRange, NodeConfig};
+
+#[test]
+fn node_config_is_validated_and_ros_environment_is_honoured() {
+    let shipped = NodeConfig::load(std::path::Path::new("config/node.yaml")).unwrap();
+    assert_eq!(shipped.discovery_range, Some(DiscoveryRange::Localhost));
+    assert!(
+        shipped.predictor_config.ends_with("paper_disc.yaml") && shipped.predictor_config.exists()
+    );
+    let err = |y: &str| NodeConfig::from_yaml(y, "t.yaml").unwrap_err().to_string();
+    assert!(err("topicz: {}\n").contains("topicz"));
+    assert!(err("max_rate_hz: -1\n").contains("max_rate_hz"));
+    assert!(err("thresholds: { speed_mps: .nan }\n").contains("thresholds.speed_mps"));
+    assert!(err("topics: { velocity: lander/velocity }\n").contains("topics.velocity"));
+    assert!(err("domain_id: 300\n").contains("domain_id"));
+    assert!(err("discovery_range: EVERYWHERE\n").contains("t.yaml"));
+    assert!(err("input: { quaternion_norm_tolerance: 0 }\n").contains("quaternion_norm_tolerance"));
+
+    let d = NodeConfig::default();
+    let set = |k: &str, v: Option<&str>| unsafe {
+        // SAFETY: this test is the only one in its process touching the environment.
+        match v {
+            Some(v) => std::env::set_var(k, v),
+            None => std::env::remove_var(k),
+        }
+    };
+    set("ROS_DOMAIN_ID", None);
+    set("ROS_AUTOMATIC_DISCOVERY_RANGE", None);
+    set("ROS_LOCALHOST_ONLY", None);
+    assert_eq!(d.resolved_domain().unwrap(), 0);
+    assert_eq!(d.resolved_discovery().unwrap(), DiscoveryRange::Subnet);
+    set("ROS_DOMAIN_ID", Some("42"));
+    assert_eq!(d.resolved_domain().unwrap(), 42);
+    set("ROS_DOMAIN_ID", Some("forty"));
+    assert!(
+        d.resolved_domain()
+            .unwrap_err()
+            .to_string()
+            .contains("ROS_DOMAIN_ID")
+    );
+    set("ROS_LOCALHOST_ONLY", Some("1"));
+    assert_eq!(d.resolved_discovery().unwrap(), DiscoveryRange::Localhost);
+    set("ROS_AUTOMATIC_DISCOVERY_RANGE", Some("OFF"));
+    assert_eq!(d.resolved_discovery().unwrap(), DiscoveryRange::Off);
+    set("ROS_AUTOMATIC_DISCOVERY_RANGE", Some("SUBNET"));
+    assert_eq!(d.resolved_discovery().unwrap(), DiscoveryRange::Subnet);
+    set("ROS_AUTOMATIC_DISCOVERY_RANGE", Some("nowhere"));
+    assert!(d.resolved_discovery().is_err());
+    // The config's keys win over the environment.
+    let c = NodeConfig {
+        domain_id: Some(7),
+        discovery_range: Some(DiscoveryRange::Localhost),
+        ..NodeConfig::default()
+    };
+    assert_eq!(c.resolved_domain().unwrap(), 7);
+    assert_eq!(c.resolved_discovery().unwrap(), DiscoveryRange::Localhost);
+}
