@@ -261,7 +261,11 @@ fn node_predicts_for_valid_input_and_rejects_bad_input() {
                 .unwrap_or(0)
         };
         let deadline = Instant::now() + Duration::from_secs(15);
-        while !diags.lock().unwrap().iter().any(|d| rejected(d) >= 9) {
+        // (at least two of them, to see them keep coming).
+        while !{
+            let d = diags.lock().unwrap();
+            d.len() >= 2 && d.iter().any(|d| rejected(d) >= 9)
+        } {
             assert!(
                 Instant::now() < deadline,
                 "no diagnostic counting the rejections"
