@@ -409,24 +409,37 @@ impl Default for LandingConfig {
     }
 }
 
+/// Deserializes YAML; unknown keys and wrong types are a [`ConfigError::Parse`] naming
+/// `origin` (with the parser's line and column).
+pub fn parse_yaml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    origin: &str,
+) -> Result<T, ConfigError> {
+    serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse {
+        origin: origin.to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Reads a configuration file.
+pub fn read_text(path: &Path) -> Result<String, ConfigError> {
+    std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
+        path: path.display().to_string(),
+        source: e,
+    })
+}
+
 impl LandingConfig {
     /// Parses YAML (`origin` names it in errors) and validates it.
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: LandingConfig = serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse {
-            origin: origin.to_string(),
-            message: e.to_string(),
-        })?;
+        let cfg: LandingConfig = parse_yaml(text, origin)?;
         cfg.validate()?;
         Ok(cfg)
     }
 
     /// Reads and validates a YAML file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-            path: path.display().to_string(),
-            source: e,
-        })?;
-        let mut cfg = Self::from_yaml(&text, &path.display().to_string())?;
+        let mut cfg = Self::from_yaml(&read_text(path)?, &path.display().to_string())?;
         // Relative paths in a file are relative to the file.
         let base = path.parent().unwrap_or(Path::new("."));
         if let Some(f) = &cfg.bed.shapes_file {

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::config::ConfigError;
+use crate::config::{ConfigError, parse_yaml, read_text};
 
 /// How far DDS discovery reaches (ROS 2's `ROS_AUTOMATIC_DISCOVERY_RANGE`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -158,21 +158,14 @@ fn invalid(key: &str, value: impl ToString, requirement: &str) -> ConfigError {
 impl NodeConfig {
     /// Parses YAML and validates it (`origin` names it in errors).
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: NodeConfig = serde_saphyr::from_str(text).map_err(|e| ConfigError::Parse {
-            origin: origin.to_string(),
-            message: e.to_string(),
-        })?;
+        let cfg: NodeConfig = parse_yaml(text, origin)?;
         cfg.validate()?;
         Ok(cfg)
     }
 
     /// Reads a file; `predictor_config` is made relative to it.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io {
-            path: path.display().to_string(),
-            source: e,
-        })?;
-        let mut cfg = Self::from_yaml(&text, &path.display().to_string())?;
+        let mut cfg = Self::from_yaml(&read_text(path)?, &path.display().to_string())?;
         if cfg.predictor_config.is_relative() {
             let base = path.parent().unwrap_or(Path::new("."));
             cfg.predictor_config = base.join(&cfg.predictor_config);

@@ -142,6 +142,31 @@ enum InputMsg {
     Altitude(Range),
 }
 
+/// Streams `sub` into `tx` (wrapped by `wrap`) from a task of its own, until either side ends;
+/// an undecodable message is logged and skipped.
+fn forward<M>(
+    sub: ros2_client::Subscription<M>,
+    what: &'static str,
+    wrap: fn(M) -> InputMsg,
+    tx: mpsc::UnboundedSender<InputMsg>,
+) where
+    M: 'static + Send + Sync + for<'de> serde::Deserialize<'de>,
+{
+    tokio::spawn(async move {
+        let mut s = std::pin::pin!(sub.async_stream());
+        while let Some(r) = s.next().await {
+            match r {
+                Ok((m, _)) => {
+                    if tx.send(wrap(m)).is_err() {
+                        break;
+                    }
+                }
+                Err(e) => tracing::warn!("{what}: undecodable message: {e:?}"),
+            }
+        }
+    });
+}
+
 /// Counters and last values for the diagnostics.
 #[derive(Default)]
 struct Stats {
@@ -219,50 +244,9 @@ pub async fn run(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()
 
     // Each subscription streams into one channel from its own task.
     let (in_tx, mut in_rx) = mpsc::unbounded_channel::<InputMsg>();
-    {
-        let tx = in_tx.clone();
-        tokio::spawn(async move {
-            let mut s = std::pin::pin!(vel_sub.async_stream());
-            while let Some(r) = s.next().await {
-                match r {
-                    Ok((m, _)) => {
-                        if tx.send(InputMsg::Velocity(m)).is_err() {
-                            break;
-                        }
-                    }
-                    Err(e) => tracing::warn!("velocity: undecodable message: {e:?}"),
-                }
-            }
-        });
-        let tx = in_tx.clone();
-        tokio::spawn(async move {
-            let mut s = std::pin::pin!(att_sub.async_stream());
-            while let Some(r) = s.next().await {
-                match r {
-                    Ok((m, _)) => {
-                        if tx.send(InputMsg::Attitude(m)).is_err() {
-                            break;
-                        }
-                    }
-                    Err(e) => tracing::warn!("attitude: undecodable message: {e:?}"),
-                }
-            }
-        });
-        let tx = in_tx;
-        tokio::spawn(async move {
-            let mut s = std::pin::pin!(alt_sub.async_stream());
-            while let Some(r) = s.next().await {
-                match r {
-                    Ok((m, _)) => {
-                        if tx.send(InputMsg::Altitude(m)).is_err() {
-                            break;
-                        }
-                    }
-                    Err(e) => tracing::warn!("altitude: undecodable message: {e:?}"),
-                }
-            }
-        });
-    }
+    forward(vel_sub, "velocity", InputMsg::Velocity, in_tx.clone());
+    forward(att_sub, "attitude", InputMsg::Attitude, in_tx.clone());
+    forward(alt_sub, "altitude", InputMsg::Altitude, in_tx);
 
     let rules = InputRules {
         limits: cfg.input.clone(),
