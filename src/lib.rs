@@ -34,6 +34,7 @@
 //! assert!((z - 1e-3).abs() < 1e-5, "the grain rests on the floor, z = {z}");
 //! ```
 
+pub mod bag;
 pub mod bench;
 pub mod config;
 pub mod dem;

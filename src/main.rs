@@ -64,6 +64,47 @@ enum Command {
         /// Print the prediction as JSON on stdout instead of the table.
         #[arg(long)]
         json: bool,
+        /// Also write the run as a ROS 2 bag (MCAP): the touchdown on the node's input topics
+        /// and the prediction and histogram exactly as the node would publish them.
+        #[arg(long, value_name = "FILE.mcap")]
+        record: Option<PathBuf>,
+    },
+    /// Replays a recorded descent (a ROS 2 MCAP with the velocity and attitude topics)
+    /// through the node's rules and predictor on the bag's clock, and writes the inputs plus
+    /// what the node would have published, when, to OUTPUT.
+    Replay {
+        /// The recorded bag (an .mcap file, or a rosbag2 directory holding one).
+        input: PathBuf,
+        /// Bag to write: the inputs, the predictions and the histograms.
+        #[arg(long, value_name = "OUTPUT.mcap")]
+        out: PathBuf,
+        /// Node configuration (topics, touchdown model, thresholds, rate, input limits, the
+        /// landing configuration).
+        #[arg(long, default_value = "config/node.yaml")]
+        config: PathBuf,
+        /// Read the bag's topic /old as the node's /new (repeatable).
+        #[arg(long, value_name = "/old=/new")]
+        remap: Vec<String>,
+        /// Draw predicted max height, cloud top and levitated count against descent time here.
+        #[arg(long, value_name = "DIR")]
+        plots: Option<PathBuf>,
+        /// Print the report as JSON on stdout instead of the table.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Writes a synthetic recorded descent (ROS 2 MCAP): a powered approach at 1 m/s, the
+    /// engine cut, free fall to the touchdown speed; velocity, attitude and altitude at 20 Hz
+    /// with sensor noise.
+    SynthDescent {
+        /// vertical-2mps, vertical-3mps or oblique-15deg (2 m/s at 15 deg from vertical).
+        #[arg(long)]
+        profile: String,
+        /// File to write.
+        #[arg(long, value_name = "FILE.mcap")]
+        out: PathBuf,
+        /// Noise seed (default: the profile's).
+        #[arg(long)]
+        seed: Option<u64>,
     },
     /// Runs a grid of touchdowns on one settled bed and compares them.
     Sweep {
@@ -100,6 +141,10 @@ enum Command {
         /// Override the configuration's domain id.
         #[arg(long)]
         domain_id: Option<u16>,
+        /// Record every input and output topic to this ROS 2 bag (MCAP); SIGINT/SIGTERM
+        /// finish it, and after a kill all but the last half second stays readable.
+        #[arg(long, value_name = "FILE.mcap")]
+        record: Option<PathBuf>,
     },
     /// Throughput benchmark on the standard "settle" problem (see ../shared/bench/README.md);
     /// with --predict, the wall time of the base-case prediction on a cached bed.
@@ -237,7 +282,19 @@ fn load(config: &Path) -> Result<LandingConfig> {
     Ok(LandingConfig::load(config)?)
 }
 
-fn main() -> Result<()> {
+/// Errors are printed as one chain of causes (`error: what: why`), never as a backtrace, and
+/// exit with status 1.
+fn main() -> std::process::ExitCode {
+    match run() {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run() -> Result<()> {
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_env_filter(
@@ -252,7 +309,11 @@ fn main() -> Result<()> {
             touchdown: args,
             out,
             json,
+            record,
         } => {
+            let t0_s = std::time::SystemTime::now()
+                .duration_since(std::time::UNIX_EPOCH)
+                .map_or(0.0, |d| d.as_secs_f64());
             let cfg = load(&config)?;
             let td = touchdown(&cfg, &args)?;
             td.validate(&cfg.touchdown)?;
@@ -274,6 +335,45 @@ fn main() -> Result<()> {
                     .with_context(|| format!("writing {}", dir.display()))?;
                 eprintln!("wrote {}", dir.display());
             }
+            if let Some(path) = record {
+                let node = lunar_dust::ros::config::NodeConfig::default();
+                lunar_dust::bag::record::write_offline(
+                    &path,
+                    &node.topics,
+                    &node.frame_id,
+                    &td,
+                    &p,
+                    t0_s,
+                )?;
+                eprintln!("recorded {}", path.display());
+            }
+        }
+        Command::Replay {
+            input,
+            out,
+            config,
+            remap,
+            plots,
+            json,
+        } => replay(&input, &out, &config, &remap, plots.as_deref(), json)?,
+        Command::SynthDescent { profile, out, seed } => {
+            let mut p = lunar_dust::bag::synth::named(&profile).map_err(anyhow::Error::msg)?;
+            if let Some(s) = seed {
+                p.seed = s;
+            }
+            let topics = lunar_dust::ros::config::Topics::default();
+            let s = p.write(&out, &topics)?;
+            println!(
+                "{}: {} samples per topic at {} Hz over {:.2} s; engine cut at {:.2} m, touchdown {} m/s at {} deg ({:.3} m/s down)",
+                out.display(),
+                s.samples,
+                p.rate_hz,
+                s.duration_s,
+                s.cutoff_height_m,
+                p.touchdown_speed_mps,
+                p.angle_deg,
+                s.touchdown_vz_mps
+            );
         }
         Command::Sweep {
             config,
@@ -283,7 +383,11 @@ fn main() -> Result<()> {
             out,
             jobs,
         } => sweep(&config, &speeds, &angles, stiffness, &out, jobs)?,
-        Command::Node { config, domain_id } => {
+        Command::Node {
+            config,
+            domain_id,
+            record,
+        } => {
             let mut cfg = lunar_dust::ros::config::NodeConfig::load(&config)?;
             if domain_id.is_some() {
                 cfg.domain_id = domain_id;
@@ -295,6 +399,7 @@ fn main() -> Result<()> {
                 .build()?;
             rt.block_on(lunar_dust::ros::node::run(
                 cfg,
+                record.as_deref(),
                 lunar_dust::ros::node::shutdown_signal(),
             ))?;
         }
@@ -564,6 +669,128 @@ fn bench_predict(config: &Path, repeat: usize, json: bool) -> Result<()> {
                 r["grains"].as_u64().unwrap_or(0)
             );
         }
+    }
+    Ok(())
+}
+
+/// `lunar-dust replay`: check the bag, load the predictor, replay with a progress bar, print
+/// the table (or JSON), draw the plots.
+fn replay(
+    input: &Path,
+    out: &Path,
+    config: &Path,
+    remap: &[String],
+    plots: Option<&Path>,
+    json: bool,
+) -> Result<()> {
+    use lunar_dust::bag::replay::{ReplayPlan, ReplayProgress, parse_remap};
+    let cfg = lunar_dust::ros::config::NodeConfig::load(config)?;
+    let remap = remap
+        .iter()
+        .map(|r| parse_remap(r))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(anyhow::Error::msg)?;
+    if out.canonicalize().ok().is_some() && out.canonicalize().ok() == input.canonicalize().ok() {
+        bail!(
+            "--out {} is the input bag: write the replay elsewhere",
+            out.display()
+        );
+    }
+    // The bag is checked before the (possibly long) bed load.
+    let plan = ReplayPlan::open(input, &cfg, &remap)?;
+    if let Some(d) = plan.damage() {
+        eprintln!("warning: {}: {d}; replaying what precedes", input.display());
+    }
+    let landing = LandingConfig::load(&cfg.predictor_config)
+        .with_context(|| format!("predictor_config {}", cfg.predictor_config.display()))?;
+    let mut bars = Bars::new(json);
+    let predictor = Predictor::new(landing, &mut |p| bars.update(p))?;
+    bars.finish();
+    let pb = if json {
+        ProgressBar::hidden()
+    } else {
+        bar(plan.input_messages() as u64, "replaying")
+    };
+    let report = plan.run(out, &predictor, &mut |p| match p {
+        ReplayProgress::Messages { done, .. } => pb.set_position(done as u64),
+        ReplayProgress::Predicting { bag_time_s } => {
+            pb.set_message(format!("predicting at bag t={bag_time_s:.2}s"))
+        }
+    })?;
+    pb.finish_and_clear();
+    if json {
+        let rows: Vec<_> = report
+            .rows
+            .iter()
+            .map(|r| {
+                serde_json::json!({
+                    "bag_time_s": r.bag_time_s,
+                    "status": r.message.status,
+                    "message": r.message.message,
+                    "touchdown_velocity_mps": [r.message.touchdown_velocity.x, r.message.touchdown_velocity.y, r.message.touchdown_velocity.z],
+                    "max_height_m": r.message.max_height_m,
+                    "peak_levitated_count": r.message.peak_levitated_count,
+                    "scale_height_m": r.message.scale_height_m,
+                    "cloud_top_at_peak_m": r.prediction.as_ref().map(|p| p.cloud_top_at_peak_m),
+                })
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "input": report.input,
+                "output": report.output,
+                "predictions": report.predictions().count(),
+                "rejected_inputs": report.rejected_inputs,
+                "damage": report.damage,
+                "bag_duration_s": report.bag_duration_s,
+                "wall_s": report.wall_s,
+                "bag_s_per_wall_s": report.speed(),
+                "rows": rows,
+            }))?
+        );
+    } else {
+        print!("{}", report.table());
+    }
+    if let Some(dir) = plots {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let ok: Vec<_> = report.predictions().collect();
+        let pts = |f: &dyn Fn(&lunar_dust::bag::replay::ReplayRow) -> f64| {
+            ok.iter().map(|r| (r.bag_time_s, f(r))).collect::<Vec<_>>()
+        };
+        plot::lines(
+            &dir.join("replay_height.png"),
+            "Predicted dust height during the descent",
+            "bag time, s",
+            "height, m",
+            &[
+                Series {
+                    label: "highest grain (max_height_m)".into(),
+                    points: pts(&|r| r.message.max_height_m),
+                },
+                Series {
+                    label: "cloud top at peak count".into(),
+                    points: pts(&|r| {
+                        r.prediction
+                            .as_ref()
+                            .map_or(f64::NAN, |p| p.cloud_top_at_peak_m)
+                    }),
+                },
+            ],
+        )
+        .map_err(|e| anyhow::anyhow!("plotting: {e}"))?;
+        plot::lines(
+            &dir.join("replay_levitated.png"),
+            "Predicted peak levitated count during the descent",
+            "bag time, s",
+            "grains levitated at peak",
+            &[Series {
+                label: "peak_levitated_count".into(),
+                points: pts(&|r| r.message.peak_levitated_count as f64),
+            }],
+        )
+        .map_err(|e| anyhow::anyhow!("plotting: {e}"))?;
+        eprintln!("plots in {}", dir.display());
     }
     Ok(())
 }

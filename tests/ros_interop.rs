@@ -4,74 +4,20 @@
 //! HeightHistogram (`tests/interop/peer.py`). The node runs as the real binary; everything
 //! inside a loopback-only network namespace.
 
+mod interop;
 mod netns;
 
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use lunar_dust::config::LandingConfig;
 use lunar_dust::predict::{Overrides, Predictor, Touchdown};
-use serde_json::Value;
-
-const CYCLONEDDS: &str = "cyclonedds==11.0.1";
-
-fn ensure_cyclonedds() {
-    let ok = |py: &str| {
-        Command::new(py)
-            .args(["-c", "import cyclonedds"])
-            .status()
-            .is_ok_and(|s| s.success())
-    };
-    if ok("python3") {
-        return;
-    }
-    let st = Command::new("python3")
-        .args(["-m", "pip", "install", "--quiet", CYCLONEDDS])
-        .status()
-        .expect("python3 with pip is needed for the interop peer");
-    assert!(
-        st.success() && ok("python3"),
-        "could not install {CYCLONEDDS} from PyPI"
-    );
-}
-
-/// Runs the peer; returns its JSON report and exit code.
-fn peer(domain: u16, extra: &[&str]) -> (Value, i32) {
-    let out = Command::new("python3")
-        .arg("tests/interop/peer.py")
-        .args([
-            "--domain",
-            &domain.to_string(),
-            "--count",
-            "50",
-            "--period-s",
-            "0.1",
-        ])
-        .args(extra)
-        .env(
-            "CYCLONEDDS_URI",
-            "file://".to_string()
-                + &std::fs::canonicalize("tests/interop/cyclonedds-loopback.xml")
-                    .unwrap()
-                    .display()
-                    .to_string(),
-        )
-        .stderr(Stdio::inherit())
-        .output()
-        .expect("peer.py");
-    let text = String::from_utf8_lossy(&out.stdout);
-    let line = text.lines().last().unwrap_or("{}");
-    (
-        serde_json::from_str(line).unwrap_or_else(|e| panic!("peer output {line:?}: {e}")),
-        out.status.code().unwrap_or(-1),
-    )
-}
 
 #[test]
 fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
     if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
-        ensure_cyclonedds();
+        interop::ensure_cyclonedds();
     }
     if !netns::enter("cyclone_dds_peer_drives_the_node_and_decodes_its_predictions") {
         return;
@@ -104,7 +50,7 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
         .expect("node");
 
     // A NaN velocity first: refused, with the reason, and no histogram.
-    let (bad, _) = peer(domain, &["--bad", "nan", "--wait-s", "6"]);
+    let (bad, _) = interop::peer(domain, &["--bad", "nan", "--wait-s", "6"]);
     let preds = bad["predictions"].as_array().expect("predictions");
     assert!(!preds.is_empty(), "no answer to a NaN velocity: {bad}");
     assert!(preds.iter().all(|p| p["status"] == 1), "{bad}");
@@ -117,7 +63,7 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
     assert!(bad["histograms"].as_array().unwrap().is_empty());
 
     // A valid oblique descent: the prediction and histogram decode with the predictor's values.
-    let (good, code) = peer(domain, &["--vx", "0.5", "--vz", "-2.0", "--wait-s", "60"]);
+    let (good, code) = interop::peer(domain, &["--vx", "0.5", "--vz", "-2.0", "--wait-s", "60"]);
     assert_eq!(code, 0, "{good}");
     let ok = good["predictions"]
         .as_array()
@@ -168,7 +114,7 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
     );
 
     // SIGTERM: a clean exit.
-    unsafe_kill(node.id(), 15);
+    interop::kill(node.id(), 15);
     let deadline = Instant::now() + Duration::from_secs(10);
     let status = loop {
         if let Some(s) = node.try_wait().unwrap() {
@@ -178,12 +124,4 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
         std::thread::sleep(Duration::from_millis(50));
     };
     assert!(status.success(), "node exit {status:?}");
-}
-
-fn unsafe_kill(pid: u32, sig: i32) {
-    let st = Command::new("kill")
-        .args([format!("-{sig}"), pid.to_string()])
-        .status()
-        .unwrap();
-    assert!(st.success());
 }

@@ -9,7 +9,7 @@ use lunar_dust::ros::msgs::*;
 use ros2_client::dds::rustdds::{CDRSerializerAdapter, no_key::SerializerAdapter};
 use serde_json::{Map, Value, json};
 
-/// The standard definitions used (ROS 2 Jazzy, comments and constants dropped).
+/// The standard definitions used (ROS 2 Jazzy, comments dropped).
 const STANDARD: &[(&str, &str)] = &[
     ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"),
     (
@@ -32,7 +32,7 @@ const STANDARD: &[(&str, &str)] = &[
     ),
     (
         "sensor_msgs/Range",
-        "uint8 ULTRASOUND=0\nuint8 INFRARED=1\nstd_msgs/Header header\nuint8 radiation_type\nfloat32 field_of_view\nfloat32 min_range\nfloat32 max_range\nfloat32 range\n",
+        "uint8 ULTRASOUND=0\nuint8 INFRARED=1\nstd_msgs/Header header\nuint8 radiation_type\nfloat32 field_of_view\nfloat32 min_range\nfloat32 max_range\nfloat32 range\nfloat32 variance\n",
     ),
     ("diagnostic_msgs/KeyValue", "string key\nstring value\n"),
     (
@@ -269,6 +269,8 @@ fn standard_messages_match_their_ros_definitions() {
             min_range: 0.25,
             max_range: 20.0,
             range: 3.5,
+            #[cfg(not(feature = "humble"))]
+            variance: 0.0625,
         },
         "sensor_msgs/Range",
     );

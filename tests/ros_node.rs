@@ -57,7 +57,7 @@ fn node_predicts_for_valid_input_and_rejects_bad_input() {
         .unwrap();
     rt.block_on(async move {
         let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-        let node_task = tokio::spawn(node::run(cfg, async {
+        let node_task = tokio::spawn(node::run(cfg, None, async {
             let _ = stop_rx.await;
         }));
 

@@ -113,8 +113,8 @@ pub struct QuaternionStamped {
     pub quaternion: Quaternion,
 }
 
-/// `sensor_msgs/msg/Range` (the fields up to `range`; later distributions append `variance`,
-/// which a reader of this struct ignores).
+/// `sensor_msgs/msg/Range`. Jazzy appended `variance`; a Humble build has the fields up to
+/// `range` ([`RangeWithoutVariance`] reads those payloads in a Jazzy build).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Range {
     /// Header.
@@ -129,6 +129,40 @@ pub struct Range {
     pub max_range: f32,
     /// Height above the surface, m.
     pub range: f32,
+    /// Variance of `range`, m² (0: unknown). Jazzy and later.
+    #[cfg(not(feature = "humble"))]
+    pub variance: f32,
+}
+
+/// `sensor_msgs/msg/Range` as Humble (and earlier) define it.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RangeWithoutVariance {
+    /// Header.
+    pub header: Header,
+    /// ULTRASOUND = 0, INFRARED = 1.
+    pub radiation_type: u8,
+    /// rad.
+    pub field_of_view: f32,
+    /// m.
+    pub min_range: f32,
+    /// m.
+    pub max_range: f32,
+    /// m.
+    pub range: f32,
+}
+
+impl From<RangeWithoutVariance> for Range {
+    fn from(r: RangeWithoutVariance) -> Self {
+        Range {
+            header: r.header,
+            radiation_type: r.radiation_type,
+            field_of_view: r.field_of_view,
+            min_range: r.min_range,
+            max_range: r.max_range,
+            range: r.range,
+            ..Default::default()
+        }
+    }
 }
 
 /// `diagnostic_msgs/msg/KeyValue`.

@@ -4,6 +4,7 @@
 //! responsive while a prediction runs.
 
 use std::net::Ipv4Addr;
+use std::path::Path;
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
@@ -14,13 +15,18 @@ use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProf
 use tokio::sync::mpsc;
 
 use super::config::{DiscoveryRange, NodeConfig, split_topic};
-use super::input::{Candidate, InputRules, Inputs, Rejection, differs};
+use super::definitions as defs;
+use super::gate::{Gate, Input, outcome_messages, rejection_message};
+use super::input::Candidate;
 use super::msgs::{
     DiagnosticArray, DiagnosticStatus, DustPrediction, Header, HeightHistogram, KeyValue,
     QuaternionStamped, Range, Time, TwistStamped,
 };
+use crate::bag::record::Recorder;
+use crate::bag::s_from_ns;
+use crate::bag::write::{OfferedQos, TopicId};
 use crate::config::LandingConfig;
-use crate::predict::{Overrides, Predictor, Touchdown};
+use crate::predict::{Overrides, Predictor};
 
 /// The node's ROS name.
 pub const NODE_NAME: &str = "lunar_dust_predictor";
@@ -63,10 +69,6 @@ pub fn participant(
         DiscoveryRange::Subnet => b,
     };
     b.build().context("creating the DDS participant")
-}
-
-fn now_s() -> f64 {
-    Time::now().as_secs_f64()
 }
 
 /// What the worker is doing.
@@ -136,19 +138,13 @@ fn spawn_worker(
     })
 }
 
-enum InputMsg {
-    Velocity(TwistStamped),
-    Attitude(QuaternionStamped),
-    Altitude(Range),
-}
-
 /// Streams `sub` into `tx` (wrapped by `wrap`) from a task of its own, until either side ends;
 /// an undecodable message is logged and skipped.
 fn forward<M>(
     sub: ros2_client::Subscription<M>,
     what: &'static str,
-    wrap: fn(M) -> InputMsg,
-    tx: mpsc::UnboundedSender<InputMsg>,
+    wrap: fn(M) -> Input,
+    tx: mpsc::UnboundedSender<Input>,
 ) where
     M: 'static + Send + Sync + for<'de> serde::Deserialize<'de>,
 {
@@ -170,20 +166,82 @@ fn forward<M>(
 /// Counters and last values for the diagnostics.
 #[derive(Default)]
 struct Stats {
-    rejected: u64,
     predictions: u64,
     last_input: Option<Instant>,
     last_prediction_wall_s: Option<f64>,
-    last_rejection: Option<(Instant, String)>,
 }
 
-/// Runs the node until `shutdown` resolves. Returns after the worker has stopped.
-pub async fn run(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()>) -> Result<()> {
+/// The recording of a run: every input as received, every output as published.
+struct Recording {
+    rec: Recorder,
+    velocity: TopicId,
+    attitude: TopicId,
+    altitude: TopicId,
+    prediction: TopicId,
+    histogram: TopicId,
+    diagnostics: TopicId,
+}
+
+impl Recording {
+    fn start(path: &Path, t: &super::config::Topics) -> Result<Self> {
+        let (rec, ids) = Recorder::start(
+            path,
+            &[
+                (&t.velocity, defs::TWIST_STAMPED, OfferedQos::DEFAULT),
+                (&t.attitude, defs::QUATERNION_STAMPED, OfferedQos::DEFAULT),
+                (&t.altitude, defs::RANGE, OfferedQos::DEFAULT),
+                (&t.prediction, defs::DUST_PREDICTION, OfferedQos::LATCHED),
+                (
+                    &t.height_histogram,
+                    defs::HEIGHT_HISTOGRAM,
+                    OfferedQos::LATCHED,
+                ),
+                (&t.diagnostics, defs::DIAGNOSTIC_ARRAY, OfferedQos::DEFAULT),
+            ],
+        )
+        .with_context(|| format!("recording to {}", path.display()))?;
+        Ok(Recording {
+            rec,
+            velocity: ids[0],
+            attitude: ids[1],
+            altitude: ids[2],
+            prediction: ids[3],
+            histogram: ids[4],
+            diagnostics: ids[5],
+        })
+    }
+
+    fn input(&self, m: &Input, t_ns: u64) {
+        match m {
+            Input::Velocity(v) => self.rec.record(self.velocity, t_ns, v),
+            Input::Attitude(a) => self.rec.record(self.attitude, t_ns, a),
+            Input::Altitude(r) => self.rec.record(self.altitude, t_ns, r),
+        }
+    }
+}
+
+fn now_ns() -> u64 {
+    let d = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
+    d.as_nanos().min(u64::MAX as u128) as u64
+}
+
+/// Runs the node until `shutdown` resolves. Returns after the worker has stopped and the
+/// recording (if `record` names a file) is finished.
+pub async fn run(
+    cfg: NodeConfig,
+    record: Option<&Path>,
+    shutdown: impl std::future::Future<Output = ()>,
+) -> Result<()> {
     let landing = LandingConfig::load(&cfg.predictor_config)
         .with_context(|| format!("predictor_config {}", cfg.predictor_config.display()))?;
     let domain = cfg.resolved_domain()?;
     let range = cfg.resolved_discovery()?;
     tracing::info!("{NODE_NAME}: domain {domain}, discovery {range:?}");
+    let recording = record
+        .map(|p| Recording::start(p, &cfg.topics))
+        .transpose()?;
     let context = Context::from_domain_participant(participant(domain, range)?)
         .context("creating the ROS 2 context")?;
     let mut node = context
@@ -243,96 +301,69 @@ pub async fn run(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()
     let diag_pub = node.create_publisher::<DiagnosticArray>(&diag_topic, Some(dq.clone()))?;
 
     // Each subscription streams into one channel from its own task.
-    let (in_tx, mut in_rx) = mpsc::unbounded_channel::<InputMsg>();
-    forward(vel_sub, "velocity", InputMsg::Velocity, in_tx.clone());
-    forward(att_sub, "attitude", InputMsg::Attitude, in_tx.clone());
-    forward(alt_sub, "altitude", InputMsg::Altitude, in_tx);
+    let (in_tx, mut in_rx) = mpsc::unbounded_channel::<Input>();
+    forward(vel_sub, "velocity", Input::Velocity, in_tx.clone());
+    forward(att_sub, "attitude", Input::Attitude, in_tx.clone());
+    forward(alt_sub, "altitude", Input::Altitude, in_tx);
 
-    let rules = InputRules {
-        limits: cfg.input.clone(),
-        touchdown: landing.touchdown.clone(),
-        model: cfg.touchdown_model,
-        gravity_mps2: landing.gravity_mps2,
-    };
+    let mut gate = Gate::new(&cfg, &landing);
     let slot = Arc::new((Mutex::new(Slot::default()), Condvar::new()));
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
     let worker = spawn_worker(landing, slot.clone(), ev_tx);
 
-    let header = |stamp: Time| Header {
-        stamp,
-        frame_id: cfg.frame_id.clone(),
-    };
-    let publish_rejection = |r: &Rejection, stats: &mut Stats| {
-        stats.rejected += 1;
-        let repeat = stats
-            .last_rejection
-            .as_ref()
-            .is_some_and(|(t, m)| *m == r.message && t.elapsed() < Duration::from_secs(1));
-        stats.last_rejection = Some((Instant::now(), r.message.clone()));
-        tracing::warn!("input rejected: {}", r.message);
-        if repeat {
-            return;
+    // Publishes (and records) a prediction-topic message.
+    let publish_prediction = |msg: DustPrediction, what: &str| {
+        if let Some(r) = &recording {
+            r.rec.record(r.prediction, now_ns(), &msg);
         }
-        let msg = DustPrediction::not_ok(
-            DustPrediction::STATUS_REJECTED_INPUT,
-            r.message.clone(),
-            header(r.stamp),
-            r.velocity,
-            r.attitude,
-        );
         if let Err(e) = pred_pub.publish(msg) {
-            tracing::warn!("publishing a rejection: {e:?}");
+            tracing::warn!("publishing {what}: {e:?}");
         }
     };
 
-    let mut inputs = Inputs::default();
     let mut stats = Stats::default();
     let mut state = WorkerState::LoadingBed;
-    let mut last_started: Option<(Instant, Touchdown)> = None;
-    let mut pending: Option<Candidate> = None;
-    let min_gap = Duration::from_secs_f64(1.0 / cfg.max_rate_hz);
     let mut diag_tick = tokio::time::interval(Duration::from_secs(1));
-    let mut rate_tick = tokio::time::interval(Duration::from_millis(20));
+    // Starts the pending prediction if it is due and the worker is free: on each input and
+    // when the rate limit expires, so the node starts a job at the instant a replay of its
+    // recording would (`crate::bag::replay`). A job is handed over only to a free worker, so
+    // none is dropped; while one runs, newer touchdowns replace each other in the gate.
+    let start_due = |gate: &mut Gate, now_ns: u64, in_flight: &mut bool| -> bool {
+        match gate.start(s_from_ns(now_ns)) {
+            Some(c) => {
+                let (lock, cv) = &*slot;
+                lock.lock().unwrap_or_else(|e| e.into_inner()).job = Some(c);
+                cv.notify_one();
+                *in_flight = true;
+                true
+            }
+            None => false,
+        }
+    };
+    let mut in_flight = false;
     tokio::pin!(shutdown);
     loop {
+        let ready = state == WorkerState::Idle && !in_flight;
+        let due_in = gate
+            .due_s()
+            .filter(|_| ready)
+            .map(|d| Duration::from_secs_f64((d - s_from_ns(now_ns())).clamp(0.0, 3600.0)));
         tokio::select! {
             _ = &mut shutdown => break,
             Some(m) = in_rx.recv() => {
-                let now = now_s();
+                // One clock reading for the rules and the recording, so a replay of the
+                // recording decides exactly as the node did.
+                let t_ns = now_ns();
                 stats.last_input = Some(Instant::now());
-                let (checked, stamp, v, q) = match &m {
-                    InputMsg::Velocity(v) => (rules.check_velocity(v, now), v.header.stamp, v.twist.linear, inputs.attitude.as_ref().map(|a| a.quaternion).unwrap_or_default()),
-                    InputMsg::Attitude(a) => (rules.check_attitude(a, now), a.header.stamp, inputs.velocity.as_ref().map(|v| v.twist.linear).unwrap_or_default(), a.quaternion),
-                    InputMsg::Altitude(r) => (rules.check_altitude(r, now), r.header.stamp, Default::default(), Default::default()),
-                };
-                if let Err(message) = checked {
-                    publish_rejection(&Rejection { message, velocity: v, attitude: q, stamp }, &mut stats);
-                    continue;
+                if let Some(r) = &recording {
+                    r.input(&m, t_ns);
                 }
-                let is_velocity = matches!(m, InputMsg::Velocity(_));
-                match m {
-                    InputMsg::Velocity(v) => inputs.velocity = Some(v),
-                    InputMsg::Attitude(a) => inputs.attitude = Some(a),
-                    InputMsg::Altitude(r) => inputs.altitude = Some(r),
+                if let Some(r) = gate.receive(m, s_from_ns(t_ns)) {
+                    tracing::warn!("input rejected: {}", r.message);
+                    publish_prediction(rejection_message(&r, &cfg.frame_id), "a rejection");
                 }
-                // The velocity drives predictions; attitude and altitude refine the next one.
-                if inputs.velocity.is_none() || (!is_velocity && inputs.attitude.is_none()) {
-                    continue;
-                }
-                match rules.candidate(&inputs, now) {
-                    Err(r) => {
-                        if is_velocity {
-                            publish_rejection(&r, &mut stats);
-                        }
-                    }
-                    Ok(c) => {
-                        let changed = last_started
-                            .as_ref()
-                            .is_none_or(|(_, td)| differs(td, &c.touchdown, &cfg.thresholds));
-                        if changed {
-                            pending = Some(c);
-                        }
-                    }
+                if state == WorkerState::Idle && !in_flight {
+                    start_due(&mut gate, t_ns, &mut in_flight);
                 }
             }
             Some(ev) = ev_rx.recv() => match ev {
@@ -343,49 +374,36 @@ pub async fn run(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()
                     state = s;
                 }
                 WorkerEvent::Done(job, r, wall) => {
+                    in_flight = false;
                     stats.last_prediction_wall_s = Some(wall);
-                    match *r {
+                    let (msg, hist) = outcome_messages(&job, &r, &cfg.frame_id);
+                    match &*r {
                         Ok(p) => {
                             stats.predictions += 1;
-                            let msg = DustPrediction::from_prediction(&p, header(job.stamp), job.velocity, job.attitude);
-                            let hist = msg.snapshots.last().cloned();
-                            if let Err(e) = pred_pub.publish(msg) {
-                                tracing::warn!("publishing a prediction: {e:?}");
-                            }
-                            if let Some(h) = hist {
-                                if let Err(e) = hist_pub.publish(h) {
-                                    tracing::warn!("publishing a histogram: {e:?}");
-                                }
-                            }
                             tracing::info!("prediction: max height {:.3} m, peak {} grains, {:.1} s", p.max_height_m, p.peak_levitated_count, wall);
                         }
-                        Err(e) => {
-                            let msg = DustPrediction::not_ok(DustPrediction::STATUS_FAILED, e.clone(), header(job.stamp), job.velocity, job.attitude);
-                            tracing::error!("prediction failed: {e}");
-                            if let Err(e) = pred_pub.publish(msg) {
-                                tracing::warn!("publishing a failure: {e:?}");
-                            }
+                        Err(e) => tracing::error!("prediction failed: {e}"),
+                    }
+                    publish_prediction(msg, "a prediction");
+                    if let Some(h) = hist {
+                        if let Some(r) = &recording {
+                            r.rec.record(r.histogram, now_ns(), &h);
+                        }
+                        if let Err(e) = hist_pub.publish(h) {
+                            tracing::warn!("publishing a histogram: {e:?}");
                         }
                     }
                 }
             },
-            _ = rate_tick.tick() => {
-                let ready = matches!(state, WorkerState::Idle | WorkerState::Predicting)
-                    && last_started.as_ref().is_none_or(|(t, _)| t.elapsed() >= min_gap);
-                if ready {
-                    if let Some(c) = pending.take() {
-                        last_started = Some((Instant::now(), c.touchdown));
-                        let (lock, cv) = &*slot;
-                        lock.lock().unwrap_or_else(|e| e.into_inner()).job = Some(c);
-                        cv.notify_one();
-                    }
-                }
+            _ = tokio::time::sleep(due_in.unwrap_or(Duration::ZERO)), if due_in.is_some() => {
+                start_due(&mut gate, now_ns(), &mut in_flight);
             }
             _ = diag_tick.tick() => {
+                let now = s_from_ns(now_ns());
                 let (level, message) = match &state {
                     WorkerState::Failed(e) => (DiagnosticStatus::ERROR, e.clone()),
-                    _ => match &stats.last_rejection {
-                        Some((t, m)) if t.elapsed() < Duration::from_secs(5) => (DiagnosticStatus::WARN, format!("input rejected: {m}")),
+                    _ => match gate.last_rejection() {
+                        Some((t, m)) if now - t < 5.0 => (DiagnosticStatus::WARN, format!("input rejected: {m}")),
                         _ => (DiagnosticStatus::OK, "ok".to_string()),
                     },
                 };
@@ -400,10 +418,14 @@ pub async fn run(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()
                         kv("last_input_age_s", stats.last_input.map_or("never".into(), |t| format!("{:.3}", t.elapsed().as_secs_f64()))),
                         kv("last_prediction_wall_s", stats.last_prediction_wall_s.map_or("none".into(), |w| format!("{w:.3}"))),
                         kv("predictions", stats.predictions.to_string()),
-                        kv("rejected_inputs", stats.rejected.to_string()),
+                        kv("rejected_inputs", gate.rejected().to_string()),
+                        kv("recording", record.map_or("off".into(), |p| p.display().to_string())),
                     ],
                 };
-                let msg = DiagnosticArray { header: header(Time::now()), status: vec![status] };
+                let msg = DiagnosticArray { header: Header { stamp: Time::now(), frame_id: cfg.frame_id.clone() }, status: vec![status] };
+                if let Some(r) = &recording {
+                    r.rec.record(r.diagnostics, now_ns(), &msg);
+                }
                 if let Err(e) = diag_pub.publish(msg) {
                     tracing::warn!("publishing diagnostics: {e:?}");
                 }
@@ -415,6 +437,10 @@ pub async fn run(cfg: NodeConfig, shutdown: impl std::future::Future<Output = ()
         let (lock, cv) = &*slot;
         lock.lock().unwrap_or_else(|e| e.into_inner()).stop = true;
         cv.notify_all();
+    }
+    if let Some(r) = recording {
+        let n = r.rec.finish().context("finishing the recording")?;
+        tracing::info!("recording finished: {} messages", n.messages);
     }
     // A running prediction is not interrupted; do not wait for it past a few seconds.
     let deadline = Instant::now() + Duration::from_secs(3);

@@ -1,0 +1,520 @@
+//! A recorded descent through the node's pipeline: the bag's velocity, attitude and altitude
+//! messages go, on the bag's own clock (log times), through the node's [`Gate`] and the same
+//! [`Predictor`]; what the node would have published, and when, is written to a new bag beside
+//! the inputs. The predictor is deterministic, so two replays write the same predictions.
+//!
+//! The one thing not modelled is the node's own latency: here a prediction is published at
+//! the instant it starts, and the next may start as soon as the rate limit allows. A node that
+//! keeps up (each prediction done before the next is due) publishes the same predictions, a
+//! prediction's wall time later; a node that lags skips to the newest touchdown once free, so
+//! it publishes fewer.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use super::read::{Bag, Topic};
+use super::write::{BagWriter, OfferedQos, TopicId};
+use super::{BagError, cdr, ns_from_s, s_from_ns};
+use crate::predict::{Overrides, Prediction, Predictor};
+use crate::ros::config::{NodeConfig, TouchdownModel};
+use crate::ros::definitions as defs;
+use crate::ros::gate::{Gate, Input, outcome_messages, rejection_message};
+use crate::ros::msgs::{
+    DustPrediction, QuaternionStamped, Range, RangeWithoutVariance, TwistStamped,
+};
+
+/// `/old=/new`: the bag's `/old` is read as the node's `/new`.
+pub fn parse_remap(s: &str) -> Result<(String, String), String> {
+    let (a, b) = s
+        .split_once('=')
+        .ok_or_else(|| format!("--remap {s}: expected /old=/new"))?;
+    let ok = |t: &str| t.starts_with('/') && t.len() > 1 && !t.contains(char::is_whitespace);
+    if !ok(a) || !ok(b) {
+        return Err(format!(
+            "--remap {s}: both names must be absolute ROS names (start with /)"
+        ));
+    }
+    Ok((a.to_string(), b.to_string()))
+}
+
+/// Which input a bag topic feeds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Role {
+    Velocity,
+    Attitude,
+    Altitude,
+}
+
+/// How one input topic was read.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputTopic {
+    /// The node's name for it.
+    pub name: String,
+    /// The name in the bag (differs under `--remap`).
+    pub bag_name: String,
+    /// Messages read.
+    pub messages: usize,
+    /// Messages that did not decode (skipped).
+    pub undecodable: usize,
+    /// Why the first of those did not.
+    pub first_error: Option<String>,
+}
+
+/// One prediction-topic message the replay published.
+#[derive(Clone, Debug)]
+pub struct ReplayRow {
+    /// When, s after the bag's first message.
+    pub bag_time_s: f64,
+    /// The message as published.
+    pub message: DustPrediction,
+    /// The full prediction when it ran (cloud top, fit, wall time...).
+    pub prediction: Option<Prediction>,
+}
+
+/// What a replay did.
+#[derive(Clone, Debug)]
+pub struct ReplayReport {
+    /// Input bag.
+    pub input: PathBuf,
+    /// Output bag.
+    pub output: PathBuf,
+    /// Input topics used.
+    pub inputs: Vec<InputTopic>,
+    /// Topics of the bag not used: name and message count.
+    pub skipped_topics: Vec<(String, usize)>,
+    /// Prediction-topic messages, in order.
+    pub rows: Vec<ReplayRow>,
+    /// Inputs refused by the node's rules (published or not).
+    pub rejected_inputs: u64,
+    /// Where a damaged bag stopped being readable.
+    pub damage: Option<String>,
+    /// Span of the bag's input messages, s.
+    pub bag_duration_s: f64,
+    /// Wall time of the replay, s (predictor already loaded).
+    pub wall_s: f64,
+}
+
+/// A bag checked and ready to replay.
+pub struct ReplayPlan {
+    bag: Bag,
+    cfg: NodeConfig,
+    /// Bag topic index -> role and node name.
+    roles: Vec<Option<(Role, String)>>,
+}
+
+/// What the replay reports while it runs.
+#[derive(Clone, Copy, Debug)]
+pub enum ReplayProgress {
+    /// Input messages done of total.
+    Messages {
+        /// Done.
+        done: usize,
+        /// Total.
+        total: usize,
+    },
+    /// A prediction starts at this bag time, s.
+    Predicting {
+        /// s after the bag's first message.
+        bag_time_s: f64,
+    },
+}
+
+impl ReplayPlan {
+    /// Reads `input` and checks it has what the node `cfg` needs: the velocity and attitude
+    /// topics (and altitude for the free-fall touchdown model) with their types.
+    pub fn open(
+        input: &Path,
+        cfg: &NodeConfig,
+        remap: &[(String, String)],
+    ) -> Result<Self, BagError> {
+        let bag = Bag::open(input)?;
+        let path = bag.path.display().to_string();
+        let node_name = |bag_name: &str| {
+            remap
+                .iter()
+                .find(|(from, _)| from == bag_name)
+                .map_or(bag_name.to_string(), |(_, to)| to.clone())
+        };
+        let wanted = [
+            (
+                Role::Velocity,
+                &cfg.topics.velocity,
+                defs::TWIST_STAMPED,
+                true,
+            ),
+            (
+                Role::Attitude,
+                &cfg.topics.attitude,
+                defs::QUATERNION_STAMPED,
+                true,
+            ),
+            (
+                Role::Altitude,
+                &cfg.topics.altitude,
+                defs::RANGE,
+                cfg.touchdown_model == TouchdownModel::FreeFall,
+            ),
+        ];
+        let mut roles = vec![None; bag.topics.len()];
+        let mut missing = Vec::new();
+        for (role, name, ty, required) in wanted {
+            let found: Vec<usize> = (0..bag.topics.len())
+                .filter(|&i| node_name(&bag.topics[i].name) == *name)
+                .collect();
+            if found.is_empty() {
+                if required {
+                    missing.push(format!("{name} ({ty})"));
+                }
+                continue;
+            }
+            for i in found {
+                check_topic(&bag.topics[i], ty).map_err(|why| BagError::Schema {
+                    path: path.clone(),
+                    topic: bag.topics[i].name.clone(),
+                    why,
+                })?;
+                roles[i] = Some((role, name.clone()));
+            }
+        }
+        if !missing.is_empty() {
+            let hint = if remap.is_empty() {
+                " (--remap /bag_name=/node_name reads another topic as one of these)"
+            } else {
+                ""
+            };
+            return Err(BagError::MissingTopic {
+                path,
+                what: format!(
+                    "no {} in the bag{hint}; it has: {}",
+                    missing.join(" and no "),
+                    bag.topics_listed()
+                ),
+            });
+        }
+        Ok(ReplayPlan {
+            bag,
+            cfg: cfg.clone(),
+            roles,
+        })
+    }
+
+    /// Where a damaged bag stopped being readable, if it did.
+    pub fn damage(&self) -> Option<&str> {
+        self.bag.damage.as_deref()
+    }
+
+    /// Input messages to replay.
+    pub fn input_messages(&self) -> usize {
+        self.bag
+            .messages
+            .iter()
+            .filter(|m| self.roles[m.topic].is_some())
+            .count()
+    }
+
+    /// Replays into `output` with `predictor` (whose configuration is the node config's
+    /// `predictor_config`).
+    pub fn run(
+        &self,
+        output: &Path,
+        predictor: &Predictor,
+        progress: &mut dyn FnMut(ReplayProgress),
+    ) -> Result<ReplayReport, BagError> {
+        let wall = Instant::now();
+        let cfg = &self.cfg;
+        let mut gate = Gate::new(cfg, predictor.config());
+        let mut out = BagWriter::create(output)?;
+        // Inputs keep their schema text; outputs get ours.
+        let mut out_ids: Vec<Option<TopicId>> = vec![None; self.bag.topics.len()];
+        for (i, r) in self.roles.iter().enumerate() {
+            if let Some((_, name)) = r {
+                let t = &self.bag.topics[i];
+                let id = if t.schema_encoding == "ros2msg" && !t.schema_text.is_empty() {
+                    let hash = t.metadata.get("topic_type_hash").map(String::as_str);
+                    out.add_topic_with_schema(
+                        name,
+                        &t.ty,
+                        &t.schema_text,
+                        OfferedQos::DEFAULT,
+                        hash,
+                    )?
+                } else {
+                    out.add_topic(name, &t.ty, OfferedQos::DEFAULT)?
+                };
+                out_ids[i] = Some(id);
+            }
+        }
+        let pred_id = out.add_topic(
+            &cfg.topics.prediction,
+            defs::DUST_PREDICTION,
+            OfferedQos::LATCHED,
+        )?;
+        let hist_id = out.add_topic(
+            &cfg.topics.height_histogram,
+            defs::HEIGHT_HISTOGRAM,
+            OfferedQos::LATCHED,
+        )?;
+
+        let mut inputs: Vec<InputTopic> = Vec::new();
+        let mut input_of = vec![usize::MAX; self.bag.topics.len()];
+        for (i, r) in self.roles.iter().enumerate() {
+            if let Some((_, name)) = r {
+                input_of[i] = inputs.len();
+                inputs.push(InputTopic {
+                    name: name.clone(),
+                    bag_name: self.bag.topics[i].name.clone(),
+                    messages: 0,
+                    undecodable: 0,
+                    first_error: None,
+                });
+            }
+        }
+        let used: Vec<&super::read::Message> = self
+            .bag
+            .messages
+            .iter()
+            .filter(|m| self.roles[m.topic].is_some())
+            .collect();
+        let t0_ns = used.first().map_or(0, |m| m.log_time_ns);
+        let t_end_ns = used.last().map_or(0, |m| m.log_time_ns);
+        let bag_time = |t_s: f64| t_s - s_from_ns(t0_ns);
+        let mut rows = Vec::new();
+
+        let run_due = |gate: &mut Gate,
+                       until_s: f64,
+                       out: &mut BagWriter,
+                       rows: &mut Vec<ReplayRow>,
+                       progress: &mut dyn FnMut(ReplayProgress)|
+         -> Result<(), BagError> {
+            while let Some(due) = gate.due_s().filter(|&d| d <= until_s) {
+                let Some(job) = gate.start(due) else { break };
+                progress(ReplayProgress::Predicting {
+                    bag_time_s: bag_time(due),
+                });
+                let result = predictor
+                    .predict(&job.touchdown, &Overrides::default(), &mut |_| {})
+                    .map_err(|e| e.to_string());
+                let (msg, hist) = outcome_messages(&job, &result, &cfg.frame_id);
+                let t_ns = ns_from_s(due);
+                out.write_msg(pred_id, t_ns, &msg)?;
+                if let Some(h) = &hist {
+                    out.write_msg(hist_id, t_ns, h)?;
+                }
+                rows.push(ReplayRow {
+                    bag_time_s: bag_time(due),
+                    message: msg,
+                    prediction: result.ok(),
+                });
+            }
+            Ok(())
+        };
+
+        let total = used.len();
+        for (k, m) in used.iter().enumerate() {
+            let now_s = s_from_ns(m.log_time_ns);
+            run_due(&mut gate, now_s, &mut out, &mut rows, progress)?;
+            if let Some(id) = out_ids[m.topic] {
+                out.write(id, m.log_time_ns, m.publish_time_ns, &m.data)?;
+            }
+            let info = &mut inputs[input_of[m.topic]];
+            info.messages += 1;
+            let Some((role, _)) = &self.roles[m.topic] else {
+                continue;
+            };
+            let decoded = match role {
+                Role::Velocity => cdr::decode::<TwistStamped>(&m.data).map(Input::Velocity),
+                Role::Attitude => cdr::decode::<QuaternionStamped>(&m.data).map(Input::Attitude),
+                Role::Altitude => cdr::decode::<Range>(&m.data)
+                    .or_else(|e| {
+                        cdr::decode::<RangeWithoutVariance>(&m.data)
+                            .map(Range::from)
+                            .map_err(|_| e)
+                    })
+                    .map(Input::Altitude),
+            };
+            match decoded {
+                Ok(input) => {
+                    if let Some(r) = gate.receive(input, now_s) {
+                        let msg = rejection_message(&r, &cfg.frame_id);
+                        out.write_msg(pred_id, m.log_time_ns, &msg)?;
+                        rows.push(ReplayRow {
+                            bag_time_s: bag_time(now_s),
+                            message: msg,
+                            prediction: None,
+                        });
+                    }
+                }
+                Err(e) => {
+                    info.undecodable += 1;
+                    info.first_error
+                        .get_or_insert_with(|| format!("message at log time {now_s:.6} s: {e}"));
+                }
+            }
+            if k % 64 == 0 || k + 1 == total {
+                progress(ReplayProgress::Messages { done: k + 1, total });
+            }
+        }
+        // What was still pending when the bag ended starts when the node would have run it.
+        run_due(&mut gate, f64::INFINITY, &mut out, &mut rows, progress)?;
+        out.finish()?;
+
+        let skipped_topics = self
+            .bag
+            .topics
+            .iter()
+            .zip(&self.roles)
+            .filter(|(_, r)| r.is_none())
+            .map(|(t, _)| (t.name.clone(), t.count))
+            .collect();
+        Ok(ReplayReport {
+            input: self.bag.path.clone(),
+            output: output.to_path_buf(),
+            inputs,
+            skipped_topics,
+            rows,
+            rejected_inputs: gate.rejected(),
+            damage: self.bag.damage.clone(),
+            bag_duration_s: s_from_ns(t_end_ns.saturating_sub(t0_ns)),
+            wall_s: wall.elapsed().as_secs_f64(),
+        })
+    }
+}
+
+/// The topic carries `ty` in CDR (checked against its schema's fields when it has one).
+fn check_topic(t: &Topic, ty: &str) -> Result<(), String> {
+    if t.message_encoding != "cdr" {
+        return Err(format!(
+            "message encoding is {:?}, expected cdr",
+            t.message_encoding
+        ));
+    }
+    if t.ty.is_empty() {
+        return Err(format!("the channel has no schema, expected {ty}"));
+    }
+    if t.schema_encoding == "ros2msg" && !t.schema_text.is_empty() {
+        defs::check_schema(ty, &t.ty, &t.schema_text)
+    } else if defs::short_name(&t.ty) == defs::short_name(ty) {
+        Ok(())
+    } else {
+        Err(format!("schema is {}, expected {ty}", t.ty))
+    }
+}
+
+impl ReplayReport {
+    /// Bag seconds replayed per wall second.
+    pub fn speed(&self) -> f64 {
+        if self.wall_s > 0.0 {
+            self.bag_duration_s / self.wall_s
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Predictions that ran (status OK).
+    pub fn predictions(&self) -> impl Iterator<Item = &ReplayRow> {
+        self.rows
+            .iter()
+            .filter(|r| r.message.status == DustPrediction::STATUS_OK)
+    }
+
+    /// The summary table the CLI prints.
+    pub fn table(&self) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(s, "replay of {}", self.input.display());
+        for i in &self.inputs {
+            let renamed = if i.bag_name != i.name {
+                format!(" (bag: {})", i.bag_name)
+            } else {
+                String::new()
+            };
+            let _ = write!(s, "  {}{renamed}: {} messages", i.name, i.messages);
+            if i.undecodable > 0 {
+                let _ = write!(
+                    s,
+                    ", {} undecodable, skipped (first: {})",
+                    i.undecodable,
+                    i.first_error.as_deref().unwrap_or("")
+                );
+            }
+            s.push('\n');
+        }
+        for (t, n) in &self.skipped_topics {
+            let _ = writeln!(s, "  {t}: {n} messages, not an input (skipped)");
+        }
+        if let Some(d) = &self.damage {
+            let _ = writeln!(s, "  DAMAGED BAG: {d}; replayed what precedes");
+        }
+        let _ = writeln!(
+            s,
+            "\n{:>8} {:>7} {:>6} {:>9} {:>10} {:>7} {:>8} {:>7}  status",
+            "bag t s", "v m/s", "ang °", "max h m", "cloud top", "peak N", "H mm", "wall s"
+        );
+        for r in &self.rows {
+            let m = &r.message;
+            let v = m.touchdown_velocity;
+            let speed = (v.x * v.x + v.y * v.y + v.z * v.z).sqrt();
+            let angle = if speed > 0.0 {
+                (v.x.hypot(v.y)).atan2(-v.z).to_degrees()
+            } else {
+                0.0
+            };
+            match m.status {
+                DustPrediction::STATUS_OK => {
+                    let p = r.prediction.as_ref();
+                    let _ = writeln!(
+                        s,
+                        "{:>8.3} {:>7.3} {:>6.1} {:>9.3} {:>10.3} {:>7} {:>8.1} {:>7.1}  ok",
+                        r.bag_time_s,
+                        speed,
+                        angle,
+                        m.max_height_m,
+                        p.map_or(f64::NAN, |p| p.cloud_top_at_peak_m),
+                        m.peak_levitated_count,
+                        m.scale_height_m * 1e3,
+                        p.map_or(f64::NAN, |p| p.wall_time_s),
+                    );
+                }
+                st => {
+                    let what = if st == DustPrediction::STATUS_REJECTED_INPUT {
+                        "rejected"
+                    } else {
+                        "FAILED"
+                    };
+                    let _ = writeln!(
+                        s,
+                        "{:>8.3} {:>7.3} {:>6.1} {:>9} {:>10} {:>7} {:>8} {:>7}  {what}: {}",
+                        r.bag_time_s, speed, angle, "-", "-", "-", "-", "-", m.message
+                    );
+                }
+            }
+        }
+        let _ = writeln!(
+            s,
+            "\n{} predictions, {} inputs refused; {:.2} s of bag in {:.2} s wall ({:.3} bag s per wall s); written to {}",
+            self.predictions().count(),
+            self.rejected_inputs,
+            self.bag_duration_s,
+            self.wall_s,
+            self.speed(),
+            self.output.display()
+        );
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn remaps_must_be_two_absolute_names() {
+        assert_eq!(
+            parse_remap("/a/v=/lander/velocity").unwrap(),
+            ("/a/v".to_string(), "/lander/velocity".to_string())
+        );
+        assert!(parse_remap("/a").is_err());
+        assert!(parse_remap("a=/b").is_err());
+        assert!(parse_remap("/a=").is_err());
+    }
+}

@@ -1,0 +1,267 @@
+//! [`BagWriter`]: a ROS 2 MCAP as rosbag2's MCAP plugin writes it: header profile `ros2`, one
+//! `ros2msg` schema per type (full text with its dependencies), `cdr` channels carrying
+//! `offered_qos_profiles` and `topic_type_hash`, a `rosbag2` metadata record with `ROS_DISTRO`, zstd chunks, and the
+//! summary and indexes on [`BagWriter::finish`].
+//!
+//! The file is written in place, chunk by chunk: [`BagWriter::flush`] closes the open chunk and
+//! hands it to the OS, so a process killed outright leaves every flushed chunk readable (only
+//! the summary is missing, which streaming readers do not need). Dropping the writer finishes
+//! the file, so an error that unwinds still leaves a complete bag.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::BagError;
+use crate::ros::definitions;
+
+/// The ROS 2 distribution whose conventions the files follow (the build's distro feature).
+pub const ROS_DISTRO: &str = if cfg!(feature = "humble") {
+    "humble"
+} else {
+    "jazzy"
+};
+
+/// Uncompressed bytes per chunk (rosbag2's MCAP default is 768 KiB; smaller chunks lose less
+/// when a recorder is killed).
+pub const CHUNK_SIZE_BYTES: u64 = 256 * 1024;
+
+/// The QoS a publisher offered on a topic, as rosbag2 records it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OfferedQos {
+    /// Reliable (else best effort).
+    pub reliable: bool,
+    /// Transient local (else volatile).
+    pub transient_local: bool,
+    /// Keep-last depth.
+    pub depth: u32,
+}
+
+impl OfferedQos {
+    /// ROS's default publisher: reliable, volatile, keep last 10 (what a lander's sensors
+    /// usually offer; it serves reliable and best-effort readers alike on playback).
+    pub const DEFAULT: OfferedQos = OfferedQos {
+        reliable: true,
+        transient_local: false,
+        depth: 10,
+    };
+    /// The node's prediction and histogram: reliable, transient local, keep last 1.
+    pub const LATCHED: OfferedQos = OfferedQos {
+        reliable: true,
+        transient_local: true,
+        depth: 1,
+    };
+
+    /// The YAML list rosbag2 writes in `offered_qos_profiles` (Jazzy: policy names; Humble:
+    /// the rmw enum values). Durations are rmw's "infinite".
+    pub fn yaml(&self) -> String {
+        let inf = "\n    sec: 9223372036\n    nsec: 854775807";
+        let (hist, rel, dur, live) = if ROS_DISTRO == "humble" {
+            (
+                "1".to_string(),
+                if self.reliable { "1" } else { "2" }.to_string(),
+                if self.transient_local { "1" } else { "2" }.to_string(),
+                "1".to_string(),
+            )
+        } else {
+            (
+                "keep_last".to_string(),
+                if self.reliable {
+                    "reliable"
+                } else {
+                    "best_effort"
+                }
+                .to_string(),
+                if self.transient_local {
+                    "transient_local"
+                } else {
+                    "volatile"
+                }
+                .to_string(),
+                "automatic".to_string(),
+            )
+        };
+        format!(
+            "- history: {hist}\n  depth: {}\n  reliability: {rel}\n  durability: {dur}\n  deadline:{inf}\n  lifespan:{inf}\n  liveliness: {live}\n  liveliness_lease_duration:{inf}\n  avoid_ros_namespace_conventions: false\n",
+            self.depth
+        )
+    }
+}
+
+/// A topic added to a [`BagWriter`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TopicId(usize);
+
+/// Writes one ROS 2 MCAP.
+pub struct BagWriter {
+    w: Option<mcap::Writer<BufWriter<File>>>,
+    path: String,
+    channels: Vec<(u16, u32)>,
+    schemas: BTreeMap<String, u16>,
+}
+
+impl BagWriter {
+    /// Creates (or truncates) `path`.
+    pub fn create(path: &Path) -> Result<Self, BagError> {
+        let p = path.display().to_string();
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|source| BagError::Io {
+                path: dir.display().to_string(),
+                source,
+            })?;
+        }
+        let file = File::create(path).map_err(|source| BagError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        let mcap_err = |source| BagError::Mcap {
+            path: p.clone(),
+            source,
+        };
+        let mut w = mcap::WriteOptions::new()
+            .profile("ros2")
+            .library(format!("lunar-dust {}", env!("CARGO_PKG_VERSION")))
+            .compression(Some(mcap::Compression::Zstd))
+            .compression_threads(0)
+            .chunk_size(Some(CHUNK_SIZE_BYTES))
+            .create(BufWriter::new(file))
+            .map_err(mcap_err)?;
+        let mut meta = BTreeMap::new();
+        meta.insert("ROS_DISTRO".to_string(), ROS_DISTRO.to_string());
+        w.write_metadata(&mcap::records::Metadata {
+            name: "rosbag2".into(),
+            metadata: meta,
+        })
+        .map_err(mcap_err)?;
+        Ok(BagWriter {
+            w: Some(w),
+            path: p,
+            channels: Vec::new(),
+            schemas: BTreeMap::new(),
+        })
+    }
+
+    fn err(&self, source: mcap::McapError) -> BagError {
+        BagError::Mcap {
+            path: self.path.clone(),
+            source,
+        }
+    }
+
+    fn writer(&mut self) -> Result<&mut mcap::Writer<BufWriter<File>>, BagError> {
+        let path = self.path.clone();
+        self.w
+            .as_mut()
+            .ok_or_else(|| BagError::Other(format!("{path}: already finished")))
+    }
+
+    /// Adds `topic` of ROS type `ty` (`pkg/msg/Name`, one of [`definitions::DEFINITIONS`]).
+    pub fn add_topic(
+        &mut self,
+        topic: &str,
+        ty: &str,
+        qos: OfferedQos,
+    ) -> Result<TopicId, BagError> {
+        let schema = definitions::schema_text(ty)
+            .ok_or_else(|| BagError::Other(format!("no definition of {ty}")))?;
+        let hash = definitions::rihs01(ty);
+        self.add_topic_with_schema(topic, ty, &schema, qos, hash.as_deref())
+    }
+
+    /// Adds `topic` with a schema text of the caller's (copying a topic from another bag) and,
+    /// if known, its REP 2011 type hash (written as `topic_type_hash`, as rosbag2 does from
+    /// Iron on; Humble bags have none).
+    pub fn add_topic_with_schema(
+        &mut self,
+        topic: &str,
+        ty: &str,
+        schema: &str,
+        qos: OfferedQos,
+        type_hash: Option<&str>,
+    ) -> Result<TopicId, BagError> {
+        let schema_id = match self.schemas.get(ty) {
+            Some(&id) => id,
+            None => {
+                let r = self.writer()?.add_schema(ty, "ros2msg", schema.as_bytes());
+                let id = r.map_err(|e| self.err(e))?;
+                self.schemas.insert(ty.to_string(), id);
+                id
+            }
+        };
+        let mut meta = BTreeMap::new();
+        meta.insert("offered_qos_profiles".to_string(), qos.yaml());
+        if let Some(h) = type_hash.filter(|_| ROS_DISTRO != "humble") {
+            meta.insert("topic_type_hash".to_string(), h.to_string());
+        }
+        let r = self.writer()?.add_channel(schema_id, topic, "cdr", &meta);
+        let ch = r.map_err(|e| self.err(e))?;
+        self.channels.push((ch, 0));
+        Ok(TopicId(self.channels.len() - 1))
+    }
+
+    /// Writes one payload (already CDR, with its 4-byte header).
+    pub fn write(
+        &mut self,
+        topic: TopicId,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), BagError> {
+        let (channel_id, seq) = {
+            let c = self
+                .channels
+                .get_mut(topic.0)
+                .ok_or_else(|| BagError::Other(format!("unknown topic id {}", topic.0)))?;
+            c.1 = c.1.wrapping_add(1);
+            *c
+        };
+        let header = mcap::records::MessageHeader {
+            channel_id,
+            sequence: seq,
+            log_time: log_time_ns,
+            publish_time: publish_time_ns,
+        };
+        let r = self.writer()?.write_to_known_channel(&header, data);
+        r.map_err(|e| self.err(e))
+    }
+
+    /// Serializes and writes `msg`, log time = publish time = `time_ns`.
+    pub fn write_msg<T: Serialize>(
+        &mut self,
+        topic: TopicId,
+        time_ns: u64,
+        msg: &T,
+    ) -> Result<(), BagError> {
+        let data = super::cdr::encode(msg).map_err(|why| BagError::Encode {
+            what: std::any::type_name::<T>().to_string(),
+            why,
+        })?;
+        self.write(topic, time_ns, time_ns, &data)
+    }
+
+    /// Closes the open chunk and passes it to the OS: a kill after this loses nothing before.
+    pub fn flush(&mut self) -> Result<(), BagError> {
+        let r = self.writer()?.flush();
+        r.map_err(|e| self.err(e))
+    }
+
+    /// Writes the summary, indexes and footer, and syncs the file.
+    pub fn finish(mut self) -> Result<(), BagError> {
+        let mut w = self
+            .w
+            .take()
+            .ok_or_else(|| BagError::Other(format!("{}: already finished", self.path)))?;
+        w.finish().map_err(|e| self.err(e))?;
+        let file = w.into_inner().into_inner().map_err(|e| BagError::Io {
+            path: self.path.clone(),
+            source: e.into_error(),
+        })?;
+        file.sync_all().map_err(|source| BagError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}

@@ -1,0 +1,303 @@
+//! The node's decisions, on an explicit clock: which messages are refused (and which refusals
+//! are worth publishing), when the touchdown has changed enough to predict again, and when the
+//! next prediction may start. The node drives it with the wall clock; the bag replay with the
+//! recorded log times, so both decide alike (no DDS, no threads here).
+
+use super::config::{NodeConfig, Thresholds};
+use super::input::{Candidate, InputRules, Inputs, Rejection, differs};
+use super::msgs::{
+    DustPrediction, Header, HeightHistogram, QuaternionStamped, Range, TwistStamped,
+};
+use crate::config::LandingConfig;
+use crate::predict::{Prediction, Touchdown};
+
+/// One input message.
+#[derive(Clone, Debug)]
+pub enum Input {
+    /// `geometry_msgs/msg/TwistStamped` on the velocity topic.
+    Velocity(TwistStamped),
+    /// `geometry_msgs/msg/QuaternionStamped` on the attitude topic.
+    Attitude(QuaternionStamped),
+    /// `sensor_msgs/msg/Range` on the altitude topic.
+    Altitude(Range),
+}
+
+/// A refusal of the same kind (same text but for its numbers) is published at most once per
+/// this interval, s; a bad stream at 100 Hz would otherwise flood the prediction topic.
+pub const REJECTION_REPEAT_S: f64 = 1.0;
+
+/// The decision state.
+#[derive(Clone, Debug)]
+pub struct Gate {
+    rules: InputRules,
+    thresholds: Thresholds,
+    min_gap_s: f64,
+    inputs: Inputs,
+    last_started: Option<(f64, Touchdown)>,
+    pending: Option<(f64, Candidate)>,
+    last_rejection: Option<(f64, String)>,
+    last_published: Option<(f64, String)>,
+    rejected: u64,
+}
+
+/// The text of a refusal without its numbers: refusals alike but for a stamp's offset or a
+/// value are one kind.
+fn kind(message: &str) -> String {
+    message
+        .chars()
+        .filter(|c| !c.is_ascii_digit() && !matches!(c, '.' | '-' | '+' | 'e'))
+        .collect()
+}
+
+impl Gate {
+    /// The node's rules for `landing`.
+    pub fn new(cfg: &NodeConfig, landing: &LandingConfig) -> Self {
+        Gate {
+            rules: InputRules {
+                limits: cfg.input.clone(),
+                touchdown: landing.touchdown.clone(),
+                model: cfg.touchdown_model,
+                gravity_mps2: landing.gravity_mps2,
+            },
+            thresholds: cfg.thresholds.clone(),
+            min_gap_s: 1.0 / cfg.max_rate_hz,
+            inputs: Inputs::default(),
+            last_started: None,
+            pending: None,
+            last_rejection: None,
+            last_published: None,
+            rejected: 0,
+        }
+    }
+
+    /// Takes one message received at `now_s` (s since the epoch). Returns a refusal to publish,
+    /// if the message (or the touchdown it now implies) is refused and no refusal of its kind
+    /// went out in the last [`REJECTION_REPEAT_S`].
+    pub fn receive(&mut self, m: Input, now_s: f64) -> Option<Rejection> {
+        let v_now = self.inputs.velocity.as_ref().map(|v| v.twist.linear);
+        let q_now = self.inputs.attitude.as_ref().map(|a| a.quaternion);
+        let (checked, stamp, v, q) = match &m {
+            Input::Velocity(v) => (
+                self.rules.check_velocity(v, now_s),
+                v.header.stamp,
+                v.twist.linear,
+                q_now.unwrap_or_default(),
+            ),
+            Input::Attitude(a) => (
+                self.rules.check_attitude(a, now_s),
+                a.header.stamp,
+                v_now.unwrap_or_default(),
+                a.quaternion,
+            ),
+            Input::Altitude(r) => (
+                self.rules.check_altitude(r, now_s),
+                r.header.stamp,
+                Default::default(),
+                Default::default(),
+            ),
+        };
+        if let Err(message) = checked {
+            return self.refuse(
+                Rejection {
+                    message,
+                    velocity: v,
+                    attitude: q,
+                    stamp,
+                },
+                now_s,
+            );
+        }
+        let is_velocity = matches!(m, Input::Velocity(_));
+        match m {
+            Input::Velocity(v) => self.inputs.velocity = Some(v),
+            Input::Attitude(a) => self.inputs.attitude = Some(a),
+            Input::Altitude(r) => self.inputs.altitude = Some(r),
+        }
+        // The velocity drives predictions; attitude and altitude refine the next one.
+        if self.inputs.velocity.is_none() || (!is_velocity && self.inputs.attitude.is_none()) {
+            return None;
+        }
+        match self.rules.candidate(&self.inputs, now_s) {
+            Err(r) if is_velocity => self.refuse(r, now_s),
+            Err(_) => None,
+            Ok(c) => {
+                let changed = self
+                    .last_started
+                    .as_ref()
+                    .is_none_or(|(_, td)| differs(td, &c.touchdown, &self.thresholds));
+                if changed {
+                    self.pending = Some((now_s, c));
+                }
+                None
+            }
+        }
+    }
+
+    fn refuse(&mut self, r: Rejection, now_s: f64) -> Option<Rejection> {
+        self.rejected += 1;
+        self.last_rejection = Some((now_s, r.message.clone()));
+        let k = kind(&r.message);
+        let repeat = self
+            .last_published
+            .as_ref()
+            .is_some_and(|(t, pk)| *pk == k && now_s - t < REJECTION_REPEAT_S);
+        if repeat {
+            tracing::debug!("input rejected (again): {}", r.message);
+            return None;
+        }
+        self.last_published = Some((now_s, k));
+        Some(r)
+    }
+
+    /// When the pending prediction may start (s since the epoch): once it is there and the
+    /// last one started `1 / max_rate_hz` ago. None if nothing is pending.
+    pub fn due_s(&self) -> Option<f64> {
+        let (arrived, _) = self.pending.as_ref()?;
+        Some(match &self.last_started {
+            Some((t, _)) => arrived.max(t + self.min_gap_s),
+            None => *arrived,
+        })
+    }
+
+    /// Takes the pending prediction if it is due at `now_s`. The rate limit counts from the
+    /// due time, not from `now_s`, so a node that starts it a moment late (its timer) and a
+    /// replay that starts it on time go on to decide alike.
+    pub fn start(&mut self, now_s: f64) -> Option<Candidate> {
+        let due = self.due_s()?;
+        if due > now_s {
+            return None;
+        }
+        let (_, c) = self.pending.take()?;
+        self.last_started = Some((due, c.touchdown));
+        Some(c)
+    }
+
+    /// Messages refused so far.
+    pub fn rejected(&self) -> u64 {
+        self.rejected
+    }
+
+    /// The newest refusal: when (s since the epoch) and why.
+    pub fn last_rejection(&self) -> Option<&(f64, String)> {
+        self.last_rejection.as_ref()
+    }
+}
+
+/// The messages a finished (or failed) prediction publishes: the prediction, and the histogram
+/// at peak count when there is one. One function for the node and the replay, so both publish
+/// the same bytes.
+pub fn outcome_messages(
+    job: &Candidate,
+    result: &Result<Prediction, String>,
+    frame_id: &str,
+) -> (DustPrediction, Option<HeightHistogram>) {
+    let header = Header {
+        stamp: job.stamp,
+        frame_id: frame_id.to_string(),
+    };
+    match result {
+        Ok(p) => {
+            let msg = DustPrediction::from_prediction(p, header, job.velocity, job.attitude);
+            let hist = msg.snapshots.last().cloned();
+            (msg, hist)
+        }
+        Err(e) => (
+            DustPrediction::not_ok(
+                DustPrediction::STATUS_FAILED,
+                e.clone(),
+                header,
+                job.velocity,
+                job.attitude,
+            ),
+            None,
+        ),
+    }
+}
+
+/// The message of a refusal.
+pub fn rejection_message(r: &Rejection, frame_id: &str) -> DustPrediction {
+    DustPrediction::not_ok(
+        DustPrediction::STATUS_REJECTED_INPUT,
+        r.message.clone(),
+        Header {
+            stamp: r.stamp,
+            frame_id: frame_id.to_string(),
+        },
+        r.velocity,
+        r.attitude,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ros::msgs::{Quaternion, Time, Twist, Vector3};
+
+    const T0: f64 = 1.8e9;
+
+    fn gate() -> Gate {
+        Gate::new(&NodeConfig::default(), &LandingConfig::default())
+    }
+
+    fn vel(t: f64, vz: f64) -> Input {
+        Input::Velocity(TwistStamped {
+            header: Header {
+                stamp: Time::from_secs_f64(t),
+                frame_id: "surface".into(),
+            },
+            twist: Twist {
+                linear: Vector3 {
+                    x: 0.0,
+                    y: 0.0,
+                    z: vz,
+                },
+                angular: Vector3::default(),
+            },
+        })
+    }
+
+    fn att(t: f64) -> Input {
+        Input::Attitude(QuaternionStamped {
+            header: Header {
+                stamp: Time::from_secs_f64(t),
+                frame_id: "surface".into(),
+            },
+            quaternion: Quaternion::default(),
+        })
+    }
+
+    #[test]
+    fn predictions_start_at_most_at_the_rate_and_only_on_change() {
+        let mut g = gate(); // 1 Hz, 0.1 m/s
+        assert!(g.receive(att(T0), T0).is_none());
+        assert!(g.receive(vel(T0, -2.0), T0).is_none());
+        assert_eq!(g.due_s(), Some(T0));
+        assert!(g.start(T0).is_some());
+        // A small change: nothing pending.
+        g.receive(vel(T0 + 0.2, -2.05), T0 + 0.2);
+        assert_eq!(g.due_s(), None);
+        // A large change 0.3 s later waits for the 1 s gap; a newer one replaces it.
+        g.receive(vel(T0 + 0.3, -2.5), T0 + 0.3);
+        assert_eq!(g.due_s(), Some(T0 + 1.0));
+        assert!(g.start(T0 + 0.5).is_none());
+        g.receive(vel(T0 + 0.6, -2.6), T0 + 0.6);
+        let c = g.start(T0 + 1.0).unwrap();
+        assert_eq!(c.touchdown.velocity_mps.z, -2.6);
+    }
+
+    #[test]
+    fn refusals_of_one_kind_are_published_once_a_second() {
+        let mut g = gate();
+        g.receive(att(T0), T0);
+        let bad = |t: f64| vel(t, f64::NAN);
+        assert!(g.receive(bad(T0), T0).is_some());
+        assert!(g.receive(bad(T0 + 0.01), T0 + 0.01).is_none());
+        // Another kind goes out at once.
+        assert!(g.receive(vel(T0 + 0.02, 3.0), T0 + 0.02).is_some());
+        // Future stamps with changing offsets are one kind.
+        assert!(g.receive(vel(T0 + 9.0, -2.0), T0 + 0.03).is_some());
+        assert!(g.receive(vel(T0 + 9.5, -2.0), T0 + 0.04).is_none());
+        assert_eq!(g.rejected(), 5);
+        assert!(g.receive(bad(T0 + 1.2), T0 + 1.2).is_some());
+    }
+}

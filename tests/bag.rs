@@ -1,0 +1,610 @@
+//! ROS 2 MCAP bags: the sample bags and every bag we write decode with a third-party reader
+//! (Python `mcap` + `mcap-ros2-support`, by the bag's own schema text); bags from third-party
+//! writers (`mcap-ros2-support`, `rosbags`) replay, under remapped names; replays are
+//! deterministic and give the predictor's own answer; bad bags get clear errors.
+
+mod interop;
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use lunar_dust::bag::cdr;
+use lunar_dust::bag::read::Bag;
+use lunar_dust::bag::replay::ReplayPlan;
+use lunar_dust::bag::synth;
+use lunar_dust::bag::write::{BagWriter, OfferedQos, ROS_DISTRO};
+use lunar_dust::config::LandingConfig;
+use lunar_dust::predict::{Overrides, Predictor, Touchdown};
+use lunar_dust::ros::config::{NodeConfig, Topics};
+use lunar_dust::ros::definitions as defs;
+use lunar_dust::ros::msgs::{
+    DustPrediction, Header, Quaternion, QuaternionStamped, Time, Twist, TwistStamped, Vector3,
+};
+use serde_json::Value;
+
+const REPLAY_CFG: &str = "tests/data/node_tiny_replay.yaml";
+const PROFILES: [&str; 3] = ["vertical-2mps", "vertical-3mps", "oblique-15deg"];
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lunar-dust-bag-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn cli(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
+        .args(args)
+        .env("RUST_BACKTRACE", "1")
+        .output()
+        .expect("lunar-dust")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// The payloads of one topic, in order.
+fn payloads(bag: &Bag, topic: &str) -> Vec<Vec<u8>> {
+    let Some((i, _)) = bag.topic(topic) else {
+        return Vec::new();
+    };
+    bag.messages
+        .iter()
+        .filter(|m| m.topic == i)
+        .map(|m| m.data.clone())
+        .collect()
+}
+
+fn header(t_s: f64) -> Header {
+    Header {
+        stamp: Time::from_secs_f64(t_s),
+        frame_id: "surface".into(),
+    }
+}
+
+fn velocity(t_s: f64, vz: f64) -> TwistStamped {
+    TwistStamped {
+        header: header(t_s),
+        twist: Twist {
+            linear: Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: vz,
+            },
+            angular: Vector3::default(),
+        },
+    }
+}
+
+fn attitude(t_s: f64) -> QuaternionStamped {
+    QuaternionStamped {
+        header: header(t_s),
+        quaternion: Quaternion::default(),
+    }
+}
+
+const T0: f64 = 1.8e9;
+
+/// A bag of `n` samples at 20 Hz of a constant 2 m/s descent, written with one chunk per
+/// `per_chunk` samples; `velocity_type` lets a test record the velocity as another type.
+fn descent_bag(path: &Path, n: usize, per_chunk: usize, velocity_type: &str) {
+    let mut w = BagWriter::create(path).unwrap();
+    let t = Topics::default();
+    let v = w
+        .add_topic(&t.velocity, velocity_type, OfferedQos::DEFAULT)
+        .unwrap();
+    let a = w
+        .add_topic(&t.attitude, defs::QUATERNION_STAMPED, OfferedQos::DEFAULT)
+        .unwrap();
+    for k in 0..n {
+        let ts = T0 + k as f64 * 0.05;
+        let ns = lunar_dust::bag::ns_from_s(ts);
+        w.write_msg(a, ns, &attitude(ts)).unwrap();
+        w.write_msg(v, ns, &velocity(ts, -2.0)).unwrap();
+        if (k + 1) % per_chunk == 0 {
+            w.flush().unwrap();
+        }
+    }
+    w.finish().unwrap();
+}
+
+fn tiny_predictor() -> Predictor {
+    let cfg = NodeConfig::load(Path::new(REPLAY_CFG)).unwrap();
+    Predictor::new(
+        LandingConfig::load(&cfg.predictor_config).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap()
+}
+
+#[test]
+fn sample_bags_are_what_synth_descent_writes_and_third_party_readers_decode_them() {
+    interop::ensure_python_mcap();
+    // The type hashes rosbag2 would write, computed by rosbags.
+    let hashes = interop::type_hashes(&[
+        defs::TWIST_STAMPED,
+        defs::QUATERNION_STAMPED,
+        defs::RANGE,
+        defs::DUST_PREDICTION,
+        defs::HEIGHT_HISTOGRAM,
+        defs::DIAGNOSTIC_ARRAY,
+    ]);
+    for ty in [
+        defs::DUST_PREDICTION,
+        defs::HEIGHT_HISTOGRAM,
+        defs::DIAGNOSTIC_ARRAY,
+    ] {
+        assert_eq!(
+            defs::rihs01(ty).unwrap(),
+            hashes[ty].as_str().unwrap(),
+            "{ty}"
+        );
+    }
+    for name in PROFILES {
+        let committed = PathBuf::from(format!("bags/descent-{name}.mcap"));
+        let bytes = std::fs::read(&committed).unwrap();
+        assert!(bytes.len() < 1 << 20, "{name}: {} bytes", bytes.len());
+        // The documented command regenerates the committed file byte for byte.
+        let regenerated = tmp(&format!("{name}.mcap"));
+        let o = cli(&[
+            "synth-descent",
+            "--profile",
+            name,
+            "--out",
+            regenerated.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(
+            std::fs::read(&regenerated).unwrap() == bytes,
+            "bags/descent-{name}.mcap differs from `lunar-dust synth-descent --profile {name}`"
+        );
+
+        let py = interop::read_bag(&committed, false);
+        assert_eq!(py["profile"], "ros2");
+        assert_eq!(py["summary"], true);
+        assert_eq!(py["chunk_compression"], serde_json::json!(["zstd"]));
+        assert_eq!(
+            py["metadata"],
+            serde_json::json!([{"name": "rosbag2", "metadata": {"ROS_DISTRO": ROS_DISTRO}}])
+        );
+        assert_eq!(py["errors"], serde_json::json!([]));
+        for (topic, ty) in [
+            ("/lander/velocity", defs::TWIST_STAMPED),
+            ("/lander/attitude", defs::QUATERNION_STAMPED),
+            ("/lander/altitude", defs::RANGE),
+        ] {
+            let ch = &py["channels"][topic];
+            assert_eq!(ch["schema"], ty);
+            assert_eq!(ch["schema_encoding"], "ros2msg");
+            assert_eq!(ch["message_encoding"], "cdr");
+            let qos = ch["metadata"]["offered_qos_profiles"].as_str().unwrap();
+            assert!(qos.contains("reliability: reliable"), "{qos}");
+            if ROS_DISTRO != "humble" {
+                assert_eq!(ch["metadata"]["topic_type_hash"], hashes[ty], "{topic}");
+            }
+        }
+        // Every value Python decodes equals the Rust decoding of the same payload.
+        let bag = Bag::open(&committed).unwrap();
+        let ours: Vec<TwistStamped> = payloads(&bag, "/lander/velocity")
+            .iter()
+            .map(|d| cdr::decode(d).unwrap())
+            .collect();
+        let theirs = py["topics"]["/lander/velocity"]["messages"]
+            .as_array()
+            .unwrap();
+        assert_eq!(ours.len(), theirs.len());
+        for (o, t) in ours.iter().zip(theirs) {
+            let l = &t["value"]["twist"]["linear"];
+            assert_eq!(l["z"].as_f64().unwrap(), o.twist.linear.z);
+            assert_eq!(l["x"].as_f64().unwrap(), o.twist.linear.x);
+            assert_eq!(
+                t["value"]["header"]["stamp"]["nanosec"].as_u64().unwrap(),
+                o.header.stamp.nanosec as u64
+            );
+        }
+        // The descent ends at its touchdown velocity (noise 0.01 m/s per axis).
+        let p = synth::named(name).unwrap();
+        let last = ours.last().unwrap().twist.linear;
+        let th = p.angle_deg.to_radians();
+        assert!(
+            (last.z + p.touchdown_speed_mps * th.cos()).abs() < 0.05,
+            "{name}: {last:?}"
+        );
+        assert!(
+            (last.x - p.touchdown_speed_mps * th.sin()).abs() < 0.05,
+            "{name}: {last:?}"
+        );
+        // It starts in the powered approach at twice the approach rate.
+        assert!((ours[0].twist.linear.z + 2.0 * p.approach_speed_mps).abs() < 0.05);
+    }
+}
+
+#[test]
+fn a_replay_is_deterministic_decodes_in_python_and_is_the_predictor_s_answer() {
+    interop::ensure_python_mcap();
+    let input = "bags/descent-vertical-2mps.mcap";
+    let (a, b) = (tmp("replay-a.mcap"), tmp("replay-b.mcap"));
+    let plots = tmp("replay-plots");
+    let o = cli(&[
+        "replay",
+        input,
+        "--out",
+        a.to_str().unwrap(),
+        "--config",
+        REPLAY_CFG,
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.contains("bag s per wall s"), "{table}");
+    for png in ["replay_height.png", "replay_levitated.png"] {
+        let img = std::fs::read(plots.join(png)).unwrap();
+        assert_eq!(&img[..4], b"\x89PNG", "{png}");
+    }
+    // The second replay through the library: same bytes on the prediction topics.
+    let cfg = NodeConfig::load(Path::new(REPLAY_CFG)).unwrap();
+    let predictor = tiny_predictor();
+    let plan = ReplayPlan::open(Path::new(input), &cfg, &[]).unwrap();
+    let report = plan.run(&b, &predictor, &mut |_| {}).unwrap();
+    let (ra, rb) = (Bag::open(&a).unwrap(), Bag::open(&b).unwrap());
+    let (pa, pb) = (
+        payloads(&ra, "/dust/prediction"),
+        payloads(&rb, "/dust/prediction"),
+    );
+    assert!(pa.len() >= 3, "{} predictions", pa.len());
+    assert_eq!(pa, pb, "two replays published different predictions");
+    assert_eq!(
+        payloads(&ra, "/dust/height_histogram"),
+        payloads(&rb, "/dust/height_histogram")
+    );
+    // The inputs are copied as recorded.
+    let input_bag = Bag::open(Path::new(input)).unwrap();
+    for t in ["/lander/velocity", "/lander/attitude", "/lander/altitude"] {
+        assert_eq!(payloads(&ra, t), payloads(&input_bag, t), "{t}");
+    }
+    // Python decodes what we published, with our values.
+    let py = interop::read_bag(&a, false);
+    let preds = py["topics"]["/dust/prediction"]["messages"]
+        .as_array()
+        .unwrap();
+    assert_eq!(preds.len(), pa.len());
+    for (raw, p) in pa.iter().zip(preds) {
+        let ours: DustPrediction = cdr::decode(raw).unwrap();
+        let v = &p["value"];
+        assert_eq!(v["max_height_m"].as_f64().unwrap(), ours.max_height_m);
+        assert_eq!(
+            v["peak_levitated_count"].as_u64().unwrap(),
+            ours.peak_levitated_count as u64
+        );
+        assert_eq!(
+            v["levitated_count"].as_array().unwrap().len(),
+            ours.levitated_count.len()
+        );
+        assert_eq!(
+            v["touchdown_velocity"]["z"].as_f64().unwrap(),
+            ours.touchdown_velocity.z
+        );
+    }
+    // The last prediction is the predictor's answer for its touchdown, bit for bit.
+    let last: DustPrediction = cdr::decode(pa.last().unwrap()).unwrap();
+    assert_eq!(last.status, DustPrediction::STATUS_OK);
+    assert!((last.touchdown_velocity.z + 2.0).abs() < 0.05, "{last:?}");
+    let q = last.attitude;
+    let direct = predictor
+        .predict(
+            &Touchdown {
+                velocity_mps: [
+                    last.touchdown_velocity.x,
+                    last.touchdown_velocity.y,
+                    last.touchdown_velocity.z,
+                ]
+                .into(),
+                attitude_wxyz: [q.w, q.x, q.y, q.z],
+            },
+            &Overrides::default(),
+            &mut |_| {},
+        )
+        .unwrap();
+    assert_eq!(last.max_height_m, direct.max_height_m);
+    assert_eq!(
+        last.peak_levitated_count as usize,
+        direct.peak_levitated_count
+    );
+    assert_eq!(last.time_s, direct.time_s);
+    assert_eq!(last.scale_height_m, direct.scale_height_m);
+    // The report's rows are the published messages.
+    assert_eq!(report.rows.len(), pa.len());
+    assert!(report.speed() > 0.0);
+}
+
+#[test]
+fn bags_from_third_party_writers_replay_under_remapped_names() {
+    interop::ensure_python_mcap();
+    let cfg = NodeConfig::load(Path::new(REPLAY_CFG)).unwrap();
+    let file = tmp("mcap-ros2.mcap");
+    interop::write_bag("mcap-ros2", &file);
+    let dir = tmp("rosbags-bag");
+    let _ = std::fs::remove_dir_all(&dir);
+    interop::write_bag("rosbags", &dir);
+
+    // Under their own names the inputs are missing: the error says which, and what is there.
+    let e = ReplayPlan::open(&file, &cfg, &[])
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("no /lander/velocity (geometry_msgs/msg/TwistStamped)")
+            && e.contains("/nav/velocity (geometry_msgs/msg/TwistStamped, 40 messages)")
+            && e.contains("--remap"),
+        "{e}"
+    );
+    let predictor = tiny_predictor();
+    let direct = predictor
+        .predict(
+            &Touchdown {
+                velocity_mps: [0.0, 0.0, -2.0].into(),
+                attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
+            },
+            &Overrides::default(),
+            &mut |_| {},
+        )
+        .unwrap();
+    let remap = vec![
+        ("/nav/velocity".to_string(), "/lander/velocity".to_string()),
+        ("/nav/attitude".to_string(), "/lander/attitude".to_string()),
+    ];
+    for input in [&file, &dir] {
+        let plan = ReplayPlan::open(input, &cfg, &remap).unwrap();
+        let out = tmp("third-party-replay.mcap");
+        let r = plan.run(&out, &predictor, &mut |_| {}).unwrap();
+        assert_eq!(r.skipped_topics, vec![("/nav/status".to_string(), 40)]);
+        assert!(
+            r.inputs
+                .iter()
+                .all(|i| i.messages == 40 && i.undecodable == 0)
+        );
+        assert_eq!(r.rejected_inputs, 0, "{}", r.table());
+        let ok: Vec<_> = r.predictions().collect();
+        assert_eq!(
+            ok.len(),
+            1,
+            "a constant descent predicts once: {}",
+            r.table()
+        );
+        let m = &ok[0].message;
+        assert_eq!(m.touchdown_velocity.z, -2.0);
+        assert_eq!(
+            m.header.stamp,
+            Time {
+                sec: 1_800_000_000,
+                nanosec: 0
+            }
+        );
+        assert_eq!(m.max_height_m, direct.max_height_m);
+        assert_eq!(m.peak_levitated_count as usize, direct.peak_levitated_count);
+        // The replay's output carries the inputs under the node's names.
+        let b = Bag::open(&out).unwrap();
+        assert_eq!(payloads(&b, "/lander/velocity").len(), 40);
+    }
+}
+
+#[test]
+fn bad_bags_get_clear_errors_and_never_a_panic() {
+    let cfg = NodeConfig::load(Path::new(REPLAY_CFG)).unwrap();
+    let open = |p: &Path| ReplayPlan::open(p, &cfg, &[]).err().map(|e| e.to_string());
+
+    // Not an MCAP, empty, missing.
+    let text = tmp("notes.mcap");
+    std::fs::write(&text, "velocity: -2.0\n").unwrap();
+    let e = open(&text).unwrap();
+    assert!(
+        e.contains("not an MCAP file") && e.contains("notes.mcap"),
+        "{e}"
+    );
+    let empty = tmp("empty.mcap");
+    std::fs::write(&empty, "").unwrap();
+    assert!(open(&empty).unwrap().contains("empty"));
+    assert!(open(&tmp("absent.mcap")).unwrap().contains("absent.mcap"));
+
+    // A topic of another type: named, with both types.
+    let wrong = tmp("wrong-type.mcap");
+    descent_bag(&wrong, 20, 20, "geometry_msgs/msg/Twist");
+    let e = open(&wrong).unwrap();
+    assert!(
+        e.contains("topic /lander/velocity")
+            && e.contains("geometry_msgs/msg/Twist")
+            && e.contains("expected geometry_msgs/msg/TwistStamped"),
+        "{e}"
+    );
+
+    // Missing attitude.
+    let only_v = tmp("only-velocity.mcap");
+    {
+        let mut w = BagWriter::create(&only_v).unwrap();
+        let v = w
+            .add_topic("/lander/velocity", defs::TWIST_STAMPED, OfferedQos::DEFAULT)
+            .unwrap();
+        w.write_msg(v, 1, &velocity(T0, -2.0)).unwrap();
+        w.finish().unwrap();
+    }
+    let e = open(&only_v).unwrap();
+    assert!(
+        e.contains("no /lander/attitude (geometry_msgs/msg/QuaternionStamped)")
+            && e.contains("it has: /lander/velocity"),
+        "{e}"
+    );
+    // The free-fall model needs the altitude too.
+    let ff = NodeConfig {
+        touchdown_model: lunar_dust::ros::config::TouchdownModel::FreeFall,
+        ..cfg.clone()
+    };
+    let good = tmp("good.mcap");
+    descent_bag(&good, 20, 20, defs::TWIST_STAMPED);
+    let e = ReplayPlan::open(&good, &ff, &[]).err().unwrap().to_string();
+    assert!(
+        e.contains("no /lander/altitude (sensor_msgs/msg/Range)"),
+        "{e}"
+    );
+
+    // Through the CLI: one line naming the file, exit 1, no panic, no backtrace.
+    for (args, want) in [
+        (vec!["replay", text.to_str().unwrap()], "not an MCAP file"),
+        (
+            vec!["replay", wrong.to_str().unwrap()],
+            "expected geometry_msgs/msg/TwistStamped",
+        ),
+        (
+            vec!["replay", good.to_str().unwrap(), "--remap", "/a"],
+            "expected /old=/new",
+        ),
+        (
+            vec![
+                "replay",
+                good.to_str().unwrap(),
+                "--out",
+                good.to_str().unwrap(),
+            ],
+            "is the input bag",
+        ),
+    ] {
+        let mut a = args.clone();
+        if !a.contains(&"--out") {
+            a.extend(["--out", "/tmp/lunar-dust-never-written.mcap"]);
+        }
+        a.extend(["--config", REPLAY_CFG]);
+        let o = cli(&a);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains(want), "{args:?}: {err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("backtrace"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn a_truncated_bag_replays_what_is_readable_and_says_where_it_stopped() {
+    let full = tmp("full.mcap");
+    descent_bag(&full, 240, 40, defs::TWIST_STAMPED); // 6 chunks of 40 samples
+    let bytes = std::fs::read(&full).unwrap();
+    let cut = tmp("cut.mcap");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let bag = Bag::open(&cut).unwrap();
+    let damage = bag.damage.clone().expect("damage reported");
+    assert!(
+        damage.contains("reading stopped after") && damage.contains("truncated"),
+        "{damage}"
+    );
+    // Whole chunks survive: a prefix of the messages, in multiples of a chunk.
+    let n = bag.messages.len();
+    assert!(n > 0 && n < 480 && n % 80 == 0, "{n} messages");
+    let all = Bag::open(&full).unwrap();
+    assert!(all.damage.is_none());
+    assert_eq!(bag.messages[..], all.messages[..n]);
+
+    let o = cli(&[
+        "replay",
+        cut.to_str().unwrap(),
+        "--out",
+        tmp("cut-replay.mcap").to_str().unwrap(),
+        "--config",
+        REPLAY_CFG,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        table.contains("DAMAGED BAG: reading stopped after"),
+        "{table}"
+    );
+    assert!(table.contains("1 predictions"), "{table}");
+    assert!(stderr(&o).contains("warning:"));
+}
+
+#[test]
+fn undecodable_messages_are_skipped_counted_and_reported() {
+    let path = tmp("garbled.mcap");
+    {
+        let mut w = BagWriter::create(&path).unwrap();
+        let t = Topics::default();
+        let v = w
+            .add_topic(&t.velocity, defs::TWIST_STAMPED, OfferedQos::DEFAULT)
+            .unwrap();
+        let a = w
+            .add_topic(&t.attitude, defs::QUATERNION_STAMPED, OfferedQos::DEFAULT)
+            .unwrap();
+        for k in 0..40 {
+            let ts = T0 + k as f64 * 0.05;
+            let ns = lunar_dust::bag::ns_from_s(ts);
+            w.write_msg(a, ns, &attitude(ts)).unwrap();
+            if k % 8 == 3 {
+                w.write(v, ns, ns, &[0, 1, 0, 0, 7, 7]).unwrap(); // cut short
+            } else {
+                w.write_msg(v, ns, &velocity(ts, -2.0)).unwrap();
+            }
+        }
+        w.finish().unwrap();
+    }
+    let cfg = NodeConfig::load(Path::new(REPLAY_CFG)).unwrap();
+    let plan = ReplayPlan::open(&path, &cfg, &[]).unwrap();
+    let r = plan
+        .run(&tmp("garbled-replay.mcap"), &tiny_predictor(), &mut |_| {})
+        .unwrap();
+    let v = r
+        .inputs
+        .iter()
+        .find(|i| i.name == "/lander/velocity")
+        .unwrap();
+    assert_eq!((v.messages, v.undecodable), (40, 5));
+    assert!(v.first_error.as_ref().unwrap().contains("log time"));
+    assert!(
+        r.table().contains("5 undecodable, skipped"),
+        "{}",
+        r.table()
+    );
+    assert_eq!(r.predictions().count(), 1);
+}
+
+#[test]
+fn predict_record_writes_the_node_s_topics_and_python_reads_them() {
+    interop::ensure_python_mcap();
+    let rec = tmp("predict.mcap");
+    let json_out = cli(&[
+        "predict",
+        "--config",
+        "tests/data/node_tiny.yaml",
+        "--speed-mps",
+        "2.0",
+        "--json",
+        "--record",
+        rec.to_str().unwrap(),
+    ]);
+    assert!(json_out.status.success(), "{}", stderr(&json_out));
+    let p: Value = serde_json::from_slice(&json_out.stdout).unwrap();
+    let py = interop::read_bag(&rec, false);
+    assert_eq!(py["profile"], "ros2");
+    let pred = &py["topics"]["/dust/prediction"]["messages"][0]["value"];
+    assert_eq!(pred["status"], 0);
+    assert_eq!(pred["max_height_m"], p["max_height_m"]);
+    assert_eq!(pred["peak_levitated_count"], p["peak_levitated_count"]);
+    assert_eq!(pred["scale_height_m"], p["scale_height_m"]);
+    assert_eq!(pred["levitated_count"], p["levitated_count"]);
+    let vel = &py["topics"]["/lander/velocity"]["messages"][0]["value"];
+    assert_eq!(vel["twist"]["linear"]["z"].as_f64().unwrap(), -2.0);
+    let hist = &py["topics"]["/dust/height_histogram"]["messages"][0]["value"];
+    let peak = p["snapshots"].as_array().unwrap().last().unwrap();
+    assert_eq!(hist["counts"], peak["count"]);
+    // A replay of that recording predicts the same touchdown identically.
+    let cfg = NodeConfig::load(Path::new(REPLAY_CFG)).unwrap();
+    let r = ReplayPlan::open(&rec, &cfg, &[])
+        .unwrap()
+        .run(&tmp("predict-replay.mcap"), &tiny_predictor(), &mut |_| {})
+        .unwrap();
+    let ok: Vec<_> = r.predictions().collect();
+    assert_eq!(ok.len(), 1);
+    assert_eq!(
+        cdr::encode(&ok[0].message).unwrap(),
+        payloads(&Bag::open(&rec).unwrap(), "/dust/prediction")[0]
+    );
+}
