@@ -45,13 +45,9 @@ fn stderr(o: &Output) -> String {
 
 /// The payloads of one topic, in order.
 fn payloads(bag: &Bag, topic: &str) -> Vec<Vec<u8>> {
-    let Some((i, _)) = bag.topic(topic) else {
-        return Vec::new();
-    };
-    bag.messages
-        .iter()
-        .filter(|m| m.topic == i)
-        .map(|m| m.data.clone())
+    bag.payloads(topic)
+        .into_iter()
+        .map(<[u8]>::to_vec)
         .collect()
 }
 

@@ -54,13 +54,9 @@ fn wait_exit(node: &mut Child) -> std::process::ExitStatus {
 }
 
 fn payloads(bag: &Bag, topic: &str) -> Vec<Vec<u8>> {
-    let Some((i, _)) = bag.topic(topic) else {
-        return Vec::new();
-    };
-    bag.messages
-        .iter()
-        .filter(|m| m.topic == i)
-        .map(|m| m.data.clone())
+    bag.payloads(topic)
+        .into_iter()
+        .map(<[u8]>::to_vec)
         .collect()
 }
 
@@ -213,10 +209,9 @@ fn a_recording_killed_outright_keeps_every_closed_chunk() {
         .damage
         .clone()
         .expect("a killed recording has no summary or end");
-    assert!(
-        damage.contains("truncated") || damage.contains("killed"),
-        "{damage}"
-    );
+    // Killed between chunks, the file ends inside a record; killed while a chunk was being
+    // written, inside that chunk: either way the reader says where it stopped.
+    assert!(damage.starts_with("reading stopped after"), "{damage}");
     let (_, vel) = bag.topic("/lander/velocity").expect("velocities survive");
     assert!(
         vel.count >= 36,

@@ -9,41 +9,14 @@ use lunar_dust::ros::msgs::*;
 use ros2_client::dds::rustdds::{CDRSerializerAdapter, no_key::SerializerAdapter};
 use serde_json::{Map, Value, json};
 
-/// The standard definitions used (ROS 2 Jazzy, comments dropped).
-const STANDARD: &[(&str, &str)] = &[
-    ("builtin_interfaces/Time", "int32 sec\nuint32 nanosec\n"),
-    (
-        "std_msgs/Header",
-        "builtin_interfaces/Time stamp\nstring frame_id\n",
-    ),
-    ("geometry_msgs/Vector3", "float64 x\nfloat64 y\nfloat64 z\n"),
-    (
-        "geometry_msgs/Quaternion",
-        "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n",
-    ),
-    ("geometry_msgs/Twist", "Vector3 linear\nVector3 angular\n"),
-    (
-        "geometry_msgs/TwistStamped",
-        "std_msgs/Header header\nTwist twist\n",
-    ),
-    (
-        "geometry_msgs/QuaternionStamped",
-        "std_msgs/Header header\nQuaternion quaternion\n",
-    ),
-    (
-        "sensor_msgs/Range",
-        "uint8 ULTRASOUND=0\nuint8 INFRARED=1\nstd_msgs/Header header\nuint8 radiation_type\nfloat32 field_of_view\nfloat32 min_range\nfloat32 max_range\nfloat32 range\nfloat32 variance\n",
-    ),
-    ("diagnostic_msgs/KeyValue", "string key\nstring value\n"),
-    (
-        "diagnostic_msgs/DiagnosticStatus",
-        "byte OK=0\nbyte WARN=1\nbyte ERROR=2\nbyte STALE=3\nbyte level\nstring name\nstring message\nstring hardware_id\nKeyValue[] values\n",
-    ),
-    (
-        "diagnostic_msgs/DiagnosticArray",
-        "std_msgs/Header header\nDiagnosticStatus[] status\n",
-    ),
-];
+/// The standard definitions: the library's (`lunar_dust::ros::definitions`, which the bags
+/// carry as schemas), themselves checked against ROS 2 Jazzy's by their type hashes computed by
+/// rosbags (`tests/bag.rs`). Ours are read from `msg/msg/` here.
+fn standard() -> impl Iterator<Item = &'static (&'static str, &'static str)> {
+    lunar_dust::ros::definitions::DEFINITIONS
+        .iter()
+        .filter(|(n, _)| !n.starts_with("lunar_dust_msgs/"))
+}
 
 struct Field {
     ty: String,
@@ -148,7 +121,7 @@ impl Decoder<'_> {
 
 fn definitions() -> HashMap<String, Vec<Field>> {
     let mut defs = HashMap::new();
-    for (name, text) in STANDARD {
+    for (name, text) in standard() {
         let pkg = name.split('/').next().unwrap();
         defs.insert(name.to_string(), parse(text, pkg));
     }

@@ -107,7 +107,7 @@ impl Bag {
                         mcap::McapError::UnexpectedEof => {
                             "the file ends inside a record (truncated, or its writer was killed before closing it)".to_string()
                         }
-                        e => e.to_string(),
+                        e => format!("the file is cut off or damaged here ({e})"),
                     };
                     damage = Some(format!(
                         "reading stopped after {} messages (last {last}): {why}",
@@ -168,6 +168,18 @@ impl Bag {
     /// The topic named `name`.
     pub fn topic(&self, name: &str) -> Option<(usize, &Topic)> {
         self.topics.iter().enumerate().find(|(_, t)| t.name == name)
+    }
+
+    /// The payloads of `topic`, in log-time order (none if the bag has no such topic).
+    pub fn payloads(&self, topic: &str) -> Vec<&[u8]> {
+        let Some((i, _)) = self.topic(topic) else {
+            return Vec::new();
+        };
+        self.messages
+            .iter()
+            .filter(|m| m.topic == i)
+            .map(|m| m.data.as_slice())
+            .collect()
     }
 
     /// The topics in words, for messages: `/a (pkg/msg/T, 12 messages), ...`.

@@ -518,12 +518,12 @@ impl ContactLists {
         }
     }
 
-    /// Non-zero tangential histories, as (owner, partner, ξ) and (sphere, wall, ξ), frozen ones
-    /// included.
-    pub fn export_history(&self) -> (Vec<HistoryEntry>, Vec<HistoryEntry>) {
-        // Listed histories win over frozen ones of the same pair (they are newer).
-        let mut all: Vec<(u32, u32, Vec3, bool)> = Vec::new();
+    /// The frozen histories still waiting, and the non-zero listed ones of the pairs `listed`
+    /// accepts, as (lower sphere, higher sphere, ξ on the lower's side), sorted by pair. A pair
+    /// that is both (listed in a halo and frozen earlier) keeps the listed, newer history.
+    fn histories_newest_first(&self, listed: impl Fn(u32, u32) -> bool) -> Vec<HistoryEntry> {
         let canon = |a: u32, b: u32, xi: Vec3| if a < b { (a, b, xi) } else { (b, a, -xi) };
+        let mut all: Vec<(u32, u32, Vec3, bool)> = Vec::new();
         let f = &self.frozen;
         for i in 0..f.start.len().saturating_sub(1) {
             for k in f.start[i] as usize..f.start[i + 1] as usize {
@@ -535,19 +535,28 @@ impl ContactLists {
         }
         for i in 0..self.start.len().saturating_sub(1) {
             for k in self.start[i] as usize..self.start[i + 1] as usize {
-                if self.pairs.xi[k] != Vec3::zeros() {
-                    let (a, b, x) = canon(i as u32, self.pairs.partner[k], self.pairs.xi[k]);
+                let j = self.pairs.partner[k];
+                if self.pairs.xi[k] != Vec3::zeros() && listed(i as u32, j) {
+                    let (a, b, x) = canon(i as u32, j, self.pairs.xi[k]);
                     all.push((a, b, x, true));
                 }
             }
         }
+        // Listed (true) sorts after frozen (false): keep the last of each pair.
         all.sort_by_key(|e| (e.0, e.1, e.3));
-        let mut pairs = Vec::with_capacity(all.len());
+        let mut kept = Vec::with_capacity(all.len());
         for (idx, e) in all.iter().enumerate() {
             if all.get(idx + 1).is_none_or(|n| (n.0, n.1) != (e.0, e.1)) {
-                pairs.push((e.0, e.1, e.2));
+                kept.push((e.0, e.1, e.2));
             }
         }
+        kept
+    }
+
+    /// Non-zero tangential histories, as (owner, partner, ξ) and (sphere, wall, ξ), frozen ones
+    /// included.
+    pub fn export_history(&self) -> (Vec<HistoryEntry>, Vec<HistoryEntry>) {
+        let pairs = self.histories_newest_first(|_, _| true);
         let mut walls = Vec::new();
         for i in 0..self.wall_start.len().saturating_sub(1) {
             for w in &self.wall_slots[self.wall_start[i] as usize..self.wall_start[i + 1] as usize]
@@ -615,40 +624,9 @@ impl ContactLists {
     /// where they wait until one of the two wakes. Call after putting bodies to
     /// sleep and before the next rebuild.
     pub fn freeze_sleeping_pairs(&mut self, n_spheres: usize, asleep: &[u8]) {
-        // Entries still waiting in the store stay; listed pairs of two sleepers join them. A
-        // pair can be both (listed in a halo and frozen earlier): keep one, the listed (newer)
-        // history.
-        let mut entries: Vec<(u32, u32, Vec3, bool)> = Vec::new();
-        let canon = |a: u32, b: u32, xi: Vec3| if a < b { (a, b, xi) } else { (b, a, -xi) };
-        let f = &self.frozen;
-        for i in 0..f.start.len().saturating_sub(1) {
-            for k in f.start[i] as usize..f.start[i + 1] as usize {
-                if !f.used[k] {
-                    let (a, b, x) = canon(i as u32, f.partner[k], f.xi[k]);
-                    entries.push((a, b, x, false));
-                }
-            }
-        }
-        for i in 0..self.start.len().saturating_sub(1) {
-            for k in self.start[i] as usize..self.start[i + 1] as usize {
-                let j = self.pairs.partner[k];
-                if asleep[i] != 0 && asleep[j as usize] != 0 && self.pairs.xi[k] != Vec3::zeros() {
-                    let (a, b, x) = canon(i as u32, j, self.pairs.xi[k]);
-                    entries.push((a, b, x, true));
-                }
-            }
-        }
-        // Listed (true) sorts after frozen (false): keep the last of each pair.
-        entries.sort_by_key(|e| (e.0, e.1, e.3));
-        let mut kept: Vec<HistoryEntry> = Vec::with_capacity(entries.len());
-        for (idx, e) in entries.iter().enumerate() {
-            let last = entries
-                .get(idx + 1)
-                .is_none_or(|n| (n.0, n.1) != (e.0, e.1));
-            if last {
-                kept.push((e.0, e.1, e.2));
-            }
-        }
+        // Entries still waiting in the store stay; listed pairs of two sleepers join them.
+        let kept =
+            self.histories_newest_first(|i, j| asleep[i as usize] != 0 && asleep[j as usize] != 0);
         let f = &mut self.frozen;
         f.start.clear();
         f.start.resize(n_spheres + 1, 0);
