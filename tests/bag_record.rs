@@ -20,6 +20,10 @@ use lunar_dust::ros::msgs::DustPrediction;
 
 const NODE_CFG: &str = "tests/data/node_tiny_node.yaml";
 
+/// The two tests run one at a time: each node's predictions use both cores, and the first
+/// test needs its node to finish a prediction before the next touchdown is due.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("lunar-dust-rec-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -72,6 +76,7 @@ fn statuses(raw: &[Vec<u8>], ok: bool) -> Vec<Vec<u8>> {
 
 #[test]
 fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same() {
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
         interop::ensure_cyclonedds();
         interop::ensure_python_mcap();
@@ -83,17 +88,17 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
     let domain = netns::domain();
     let rec = tmp("node.mcap");
     let mut node = start_node(domain, &rec);
-    // 10 s of a slowly steepening descent: a new touchdown about every 3.4 s, each prediction
-    // done (about 2 s) before the next is due, so the node keeps up.
+    // 12 s of a slowly steepening descent: a new touchdown about every 5 s, each prediction
+    // done (about 2 s) well before the next is due, so the node keeps up.
     let (report, code) = interop::peer(
         domain,
         &[
             "--vz",
             "-1.5",
             "--ramp-vz-mps-per-s",
-            "-0.03",
+            "-0.02",
             "--count",
-            "100",
+            "120",
             "--period-s",
             "0.1",
             "--wait-s",
@@ -125,8 +130,8 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
     }
     let n_vel = py["topics"]["/lander/velocity"]["count"].as_u64().unwrap();
     assert!(
-        (80..=100).contains(&n_vel),
-        "{n_vel} velocities recorded of 100 sent"
+        (100..=120).contains(&n_vel),
+        "{n_vel} velocities recorded of 120 sent"
     );
     assert!(py["topics"]["/diagnostics"]["count"].as_u64().unwrap() >= 5);
     // What the peer received is what was recorded.
@@ -171,6 +176,7 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
 
 #[test]
 fn a_recording_killed_outright_keeps_every_closed_chunk() {
+    let _serial = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
         interop::ensure_cyclonedds();
         interop::ensure_python_mcap();
