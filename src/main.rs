@@ -690,7 +690,10 @@ fn replay(
         .map(|r| parse_remap(r))
         .collect::<Result<Vec<_>, _>>()
         .map_err(anyhow::Error::msg)?;
-    if out.canonicalize().ok().is_some() && out.canonicalize().ok() == input.canonicalize().ok() {
+    if out
+        .canonicalize()
+        .is_ok_and(|o| input.canonicalize().is_ok_and(|i| i == o))
+    {
         bail!(
             "--out {} is the input bag: write the replay elsewhere",
             out.display()

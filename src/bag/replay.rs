@@ -205,11 +205,15 @@ impl ReplayPlan {
 
     /// Input messages to replay.
     pub fn input_messages(&self) -> usize {
+        self.inputs().count()
+    }
+
+    /// The input messages in log-time order, each with the input it feeds.
+    fn inputs(&self) -> impl Iterator<Item = (&super::read::Message, Role)> {
         self.bag
             .messages
             .iter()
-            .filter(|m| self.roles[m.topic].is_some())
-            .count()
+            .filter_map(|m| self.roles[m.topic].as_ref().map(|(r, _)| (m, *r)))
     }
 
     /// Replays into `output` with `predictor` (whose configuration is the node config's
@@ -269,14 +273,9 @@ impl ReplayPlan {
                 });
             }
         }
-        let used: Vec<&super::read::Message> = self
-            .bag
-            .messages
-            .iter()
-            .filter(|m| self.roles[m.topic].is_some())
-            .collect();
-        let t0_ns = used.first().map_or(0, |m| m.log_time_ns);
-        let t_end_ns = used.last().map_or(0, |m| m.log_time_ns);
+        let used: Vec<_> = self.inputs().collect();
+        let t0_ns = used.first().map_or(0, |(m, _)| m.log_time_ns);
+        let t_end_ns = used.last().map_or(0, |(m, _)| m.log_time_ns);
         let bag_time = |t_s: f64| t_s - s_from_ns(t0_ns);
         let mut rows = Vec::new();
 
@@ -310,7 +309,7 @@ impl ReplayPlan {
         };
 
         let total = used.len();
-        for (k, m) in used.iter().enumerate() {
+        for (k, &(m, role)) in used.iter().enumerate() {
             let now_s = s_from_ns(m.log_time_ns);
             run_due(&mut gate, now_s, &mut out, &mut rows, progress)?;
             if let Some(id) = out_ids[m.topic] {
@@ -318,9 +317,6 @@ impl ReplayPlan {
             }
             let info = &mut inputs[input_of[m.topic]];
             info.messages += 1;
-            let Some((role, _)) = &self.roles[m.topic] else {
-                continue;
-            };
             let decoded = match role {
                 Role::Velocity => cdr::decode::<TwistStamped>(&m.data).map(Input::Velocity),
                 Role::Attitude => cdr::decode::<QuaternionStamped>(&m.data).map(Input::Attitude),

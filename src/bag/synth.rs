@@ -150,10 +150,16 @@ impl DescentProfile {
         self.touchdown_speed_mps * self.angle_deg.to_radians().cos()
     }
 
+    /// Steady powered descent rate, m/s: the approach speed, or the touchdown's vertical speed
+    /// if that is slower (then there is no free fall).
+    fn approach_rate(&self) -> f64 {
+        self.approach_speed_mps.min(self.vz_td())
+    }
+
     /// Powered descent rate at time `t` of the approach, m/s (downwards positive).
     fn powered_rate(&self, t: f64) -> f64 {
         let ease = 0.4 * self.approach_s;
-        let va = self.approach_speed_mps.min(self.vz_td());
+        let va = self.approach_rate();
         if t < ease {
             let u = t / ease;
             // Smooth from 2 va to va with zero slope at the end.
@@ -163,11 +169,21 @@ impl DescentProfile {
         }
     }
 
-    /// Height fallen during the powered approach, m (closed form of the rate above).
-    fn powered_drop(&self) -> f64 {
+    /// Height fallen by time `t` of the powered approach, m (closed form of the rate above).
+    fn powered_drop_at(&self, t: f64) -> f64 {
         let ease = 0.4 * self.approach_s;
-        let va = self.approach_speed_mps.min(self.vz_td());
-        va * ease * (1.0 + 1.0 / 3.0) + va * (self.approach_s - ease)
+        let va = self.approach_rate();
+        if t < ease {
+            let u = t / ease;
+            va * ease * (u + (1.0 - (1.0 - u).powi(3)) / 3.0)
+        } else {
+            va * ease * (4.0 / 3.0) + va * (t - ease)
+        }
+    }
+
+    /// Height fallen during the whole powered approach, m.
+    fn powered_drop(&self) -> f64 {
+        self.powered_drop_at(self.approach_s)
     }
 
     /// Writes the descent to `path` on `topics`' velocity, attitude and altitude names.
@@ -175,7 +191,7 @@ impl DescentProfile {
         self.validate().map_err(BagError::Other)?;
         let g = self.gravity_mps2;
         let vz_td = self.vz_td();
-        let va = self.approach_speed_mps.min(vz_td);
+        let va = self.approach_rate();
         let h_cut = (vz_td * vz_td - va * va) / (2.0 * g);
         let t_fall = (vz_td - va) / g;
         let h0 = h_cut + self.powered_drop();
@@ -209,14 +225,7 @@ impl DescentProfile {
         // Height by integrating the rate exactly per phase.
         let height = |t: f64| -> f64 {
             if t <= self.approach_s {
-                let ease = 0.4 * self.approach_s;
-                let drop = if t < ease {
-                    let u = t / ease;
-                    va * ease * (u + (1.0 - (1.0 - u).powi(3)) / 3.0)
-                } else {
-                    va * ease * (4.0 / 3.0) + va * (t - ease)
-                };
-                h0 - drop
+                h0 - self.powered_drop_at(t)
             } else {
                 let tf = t - self.approach_s;
                 h_cut - va * tf - 0.5 * g * tf * tf

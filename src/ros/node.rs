@@ -328,16 +328,12 @@ pub async fn run(
     // when the rate limit expires, so the node starts a job at the instant a replay of its
     // recording would (`crate::bag::replay`). A job is handed over only to a free worker, so
     // none is dropped; while one runs, newer touchdowns replace each other in the gate.
-    let start_due = |gate: &mut Gate, now_ns: u64, in_flight: &mut bool| -> bool {
-        match gate.start(s_from_ns(now_ns)) {
-            Some(c) => {
-                let (lock, cv) = &*slot;
-                lock.lock().unwrap_or_else(|e| e.into_inner()).job = Some(c);
-                cv.notify_one();
-                *in_flight = true;
-                true
-            }
-            None => false,
+    let start_due = |gate: &mut Gate, now_ns: u64, in_flight: &mut bool| {
+        if let Some(c) = gate.start(s_from_ns(now_ns)) {
+            let (lock, cv) = &*slot;
+            lock.lock().unwrap_or_else(|e| e.into_inner()).job = Some(c);
+            cv.notify_one();
+            *in_flight = true;
         }
     };
     let mut in_flight = false;
@@ -362,7 +358,7 @@ pub async fn run(
                     tracing::warn!("input rejected: {}", r.message);
                     publish_prediction(rejection_message(&r, &cfg.frame_id), "a rejection");
                 }
-                if state == WorkerState::Idle && !in_flight {
+                if ready {
                     start_due(&mut gate, t_ns, &mut in_flight);
                 }
             }
