@@ -36,6 +36,7 @@
 
 pub mod bag;
 pub mod bench;
+pub mod calibrate;
 pub mod config;
 pub mod dem;
 pub mod plot;

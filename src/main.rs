@@ -8,11 +8,13 @@ use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use lunar_dust::bench;
-use lunar_dust::config::LandingConfig;
+use lunar_dust::calibrate::{self, TriaxialOverrides};
+use lunar_dust::config::{LandingConfig, TriaxialConfig};
 use lunar_dust::plot::{self, Series};
 use lunar_dust::predict::{Overrides, Prediction, Predictor, Progress, Touchdown};
 use lunar_dust::report;
 use lunar_dust::scenario::bed::BedProgress;
+use lunar_dust::scenario::triaxial::{self, TriaxialProgress, TriaxialSample};
 
 #[derive(Parser)]
 #[command(
@@ -49,8 +51,69 @@ struct TouchdownArgs {
     dust_stiffness: Option<f64>,
 }
 
+#[derive(Args, Clone)]
+struct TriaxialArgs {
+    /// Triaxial configuration (YAML).
+    #[arg(long, default_value = "config/triaxial_paper.yaml")]
+    config: PathBuf,
+    /// Confining stress sigma2, kPa (default: the config's).
+    #[arg(long)]
+    confining_kpa: Option<f64>,
+    /// Threads (default: the config's, else all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// No progress bars.
+    #[arg(long)]
+    quiet: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
+    /// Simulates the triaxial compression test: writes the stress-strain curve as CSV and PNG.
+    Triaxial {
+        #[command(flatten)]
+        common: TriaxialArgs,
+        /// Grain contact stiffness kn = ks, N/m.
+        #[arg(long)]
+        kn: Option<f64>,
+        /// Grain friction coefficient.
+        #[arg(long)]
+        mu: Option<f64>,
+        /// CSV of the curve (axial_strain, deviator_kpa, volumetric_strain, confining_kpa,
+        /// mean_radius_m).
+        #[arg(long, default_value = "triaxial.csv")]
+        out: PathBuf,
+        /// PNG of the stress-strain curve with the lab points (default: the CSV's name, .png).
+        #[arg(long)]
+        plot: Option<PathBuf>,
+        /// Print the run's figures as JSON instead of a summary.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Calibrates kn = ks and mu against the lab curve over a grid of triaxial runs, and writes
+    /// the best fit as a landing configuration.
+    Calibrate {
+        #[command(flatten)]
+        common: TriaxialArgs,
+        /// Stiffness values kn = ks, N/m.
+        #[arg(long, value_delimiter = ',', default_value = "1e5,2.5e5,5e5")]
+        kn: Vec<f64>,
+        /// Friction values.
+        #[arg(long, value_delimiter = ',', default_value = "0.2,0.3,0.4,0.5")]
+        mu: Vec<f64>,
+        /// Print the table as JSON (an array of objects).
+        #[arg(long)]
+        json: bool,
+        /// The landing configuration the fit is written into.
+        #[arg(long, default_value = "config/paper_disc.yaml")]
+        landing_config: PathBuf,
+        /// Where the fitted landing configuration is written.
+        #[arg(long, default_value = "fitted_landing.yaml")]
+        out_config: PathBuf,
+        /// Directory for each run's CSV and a PNG of all curves (optional).
+        #[arg(long)]
+        out_dir: Option<PathBuf>,
+    },
     /// Predicts the dust raised by one touchdown.
     Predict {
         /// Landing configuration (YAML).
@@ -177,6 +240,13 @@ enum Command {
         /// Predictions timed with --predict.
         #[arg(long, default_value_t = 3)]
         repeat: usize,
+        /// Time one triaxial run to the configured strain instead (the compaction is timed
+        /// too unless the specimen is cached; its time when it was computed is shown).
+        #[arg(long)]
+        triaxial: bool,
+        /// Configuration for --triaxial.
+        #[arg(long, default_value = "config/triaxial_paper.yaml")]
+        triaxial_config: PathBuf,
     },
 }
 
@@ -403,6 +473,31 @@ fn run() -> Result<()> {
                 lunar_dust::ros::node::shutdown_signal(),
             ))?;
         }
+        Command::Triaxial {
+            common,
+            kn,
+            mu,
+            out,
+            plot,
+            json,
+        } => triaxial_cmd(&common, kn, mu, &out, plot.as_deref(), json)?,
+        Command::Calibrate {
+            common,
+            kn,
+            mu,
+            json,
+            landing_config,
+            out_config,
+            out_dir,
+        } => calibrate_cmd(
+            &common,
+            &kn,
+            &mu,
+            json,
+            &landing_config,
+            &out_config,
+            out_dir.as_deref(),
+        )?,
         Command::Bench {
             quick,
             json,
@@ -413,7 +508,12 @@ fn run() -> Result<()> {
             predict,
             config,
             repeat,
+            triaxial,
+            triaxial_config,
         } => {
+            if triaxial {
+                return bench_triaxial(&triaxial_config, json);
+            }
             if predict {
                 return bench_predict(&config, repeat, json);
             }
@@ -444,6 +544,253 @@ fn run() -> Result<()> {
                 print!("{}", bench::table(&rows));
             }
         }
+    }
+    Ok(())
+}
+
+/// Progress bars for a triaxial run.
+struct TriaxialBars {
+    bar: Option<ProgressBar>,
+    quiet: bool,
+    prefix: String,
+}
+
+impl TriaxialBars {
+    fn new(quiet: bool) -> Self {
+        TriaxialBars {
+            bar: None,
+            quiet,
+            prefix: String::new(),
+        }
+    }
+
+    fn update(&mut self, p: TriaxialProgress) {
+        if self.quiet {
+            return;
+        }
+        match p {
+            TriaxialProgress::Cached(path) => {
+                eprintln!("using the compacted specimen cached at {}", path.display());
+            }
+            TriaxialProgress::Compacting { height_m, target_m } => {
+                let b = self
+                    .bar
+                    .get_or_insert_with(|| bar(1000, "compacting specimen"));
+                b.set_message(format!(
+                    "{}height {:.1} mm -> {:.1} mm",
+                    self.prefix,
+                    1e3 * height_m,
+                    1e3 * target_m
+                ));
+                b.tick();
+            }
+            TriaxialProgress::Consolidating { sigma1_kpa } => {
+                let b = self.bar.get_or_insert_with(|| bar(1000, "consolidating"));
+                b.set_message(format!("{}sigma1 {sigma1_kpa:.1} kPa", self.prefix));
+                b.tick();
+            }
+            TriaxialProgress::Shearing { strain, max_strain } => {
+                if self.bar.as_ref().is_some_and(|b| b.length() != Some(1001)) {
+                    self.finish();
+                }
+                let b = self.bar.get_or_insert_with(|| {
+                    let b = bar(1001, "shearing");
+                    b.set_length(1001);
+                    b
+                });
+                b.set_position((1000.0 * strain / max_strain) as u64);
+                b.set_message(format!("{}strain {:.2} %", self.prefix, 100.0 * strain));
+            }
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
+        }
+    }
+}
+
+fn triaxial_config(a: &TriaxialArgs) -> Result<TriaxialConfig> {
+    let mut cfg = TriaxialConfig::load(&a.config)?;
+    if let Some(t) = a.threads {
+        cfg.threads = t;
+    }
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+fn curve_series(label: String, samples: &[TriaxialSample]) -> Series {
+    Series {
+        label,
+        points: samples
+            .iter()
+            .map(|s| (100.0 * s.axial_strain, s.deviator_kpa))
+            .collect(),
+    }
+}
+
+fn write_file(path: &Path, text: &str) -> Result<()> {
+    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+}
+
+fn triaxial_cmd(
+    a: &TriaxialArgs,
+    kn: Option<f64>,
+    mu: Option<f64>,
+    out: &Path,
+    plot_path: Option<&Path>,
+    json: bool,
+) -> Result<()> {
+    let base = triaxial_config(a)?;
+    let cfg = calibrate::with_overrides(
+        &base,
+        &TriaxialOverrides {
+            kn_n_per_m: kn,
+            mu,
+            confining_kpa: a.confining_kpa,
+        },
+    )?;
+    let mut bars = TriaxialBars::new(a.quiet);
+    let run = calibrate::run_on(&base, &cfg, &mut |p| bars.update(p));
+    bars.finish();
+    let run = run?;
+    write_file(out, &triaxial::to_csv(&run.samples))?;
+    let png = plot_path
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| out.with_extension("png"));
+    let s = &run.summary;
+    plot::stress_strain(
+        &png,
+        &format!(
+            "triaxial, sigma2 = {} kPa, kn = {:.2e} N/m, mu = {}",
+            s.confining_kpa, s.kn_n_per_m, s.mu
+        ),
+        &[curve_series("simulated".into(), &run.samples)],
+        &cfg.lab_curve.name,
+        &cfg.lab_curve.points,
+    )
+    .map_err(|e| anyhow::anyhow!("cannot draw {}: {e}", png.display()))?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(s)?);
+    } else {
+        println!(
+            "{} grains ({} spheres), membrane {} spheres / {} bonds, dt {:.3e} s",
+            s.grains, s.grain_spheres, s.membrane_spheres, s.bonds, s.dt_s
+        );
+        println!(
+            "porosity {:.3} compacted, {:.3} consolidated; H0 {:.2} mm; platen {:.4} m/s, inertial number {:.1e}",
+            s.porosity_compacted,
+            s.porosity_initial,
+            1e3 * s.height_initial_m,
+            s.platen_speed_mps,
+            s.inertial_number
+        );
+        println!(
+            "deviator at 4 %: {:.1} kPa; peak {:.1} kPa at {:.2} %; {} (drop after peak {:.1} %)",
+            s.deviator_at_4pct_kpa,
+            s.peak_kpa,
+            100.0 * s.peak_strain,
+            s.behaviour(),
+            100.0 * s.drop_after_peak
+        );
+        println!(
+            "membrane pressure within {:.1} % of {} kPa; {} grains escaped; {} steps in {:.1} s",
+            100.0 * s.confining_max_deviation,
+            s.confining_kpa,
+            s.escaped_grains,
+            s.steps,
+            s.wall_s
+        );
+        println!("wrote {} and {}", out.display(), png.display());
+    }
+    Ok(())
+}
+
+fn calibrate_cmd(
+    a: &TriaxialArgs,
+    kns: &[f64],
+    mus: &[f64],
+    json: bool,
+    landing_config: &Path,
+    out_config: &Path,
+    out_dir: Option<&Path>,
+) -> Result<()> {
+    let mut base = triaxial_config(a)?;
+    if let Some(s) = a.confining_kpa {
+        base.loading.confining_kpa = s;
+        base.validate()?;
+    }
+    // Check the landing configuration before hours of runs.
+    let landing = load(landing_config)?;
+    for (k, m) in kns.iter().flat_map(|k| mus.iter().map(move |m| (*k, *m))) {
+        calibrate::with_overrides(
+            &base,
+            &TriaxialOverrides {
+                kn_n_per_m: Some(k),
+                mu: Some(m),
+                confining_kpa: None,
+            },
+        )
+        .with_context(|| format!("grid point kn = {k}, mu = {m}"))?;
+    }
+    let mut bars = TriaxialBars::new(a.quiet);
+    let c = calibrate::calibrate(&base, kns, mus, &mut |k, n, p| {
+        bars.prefix = format!("run {}/{n}: ", k + 1);
+        bars.update(p)
+    });
+    bars.finish();
+    let c = c?;
+    if let Some(dir) = out_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+        let mut series = Vec::new();
+        for (r, run) in c.rows.iter().zip(&c.runs) {
+            let name = format!("triaxial_kn{:.0e}_mu{:.2}.csv", r.kn, r.mu);
+            write_file(&dir.join(name), &triaxial::to_csv(&run.samples))?;
+            series.push(curve_series(
+                format!("kn {:.1e}, mu {}", r.kn, r.mu),
+                &run.samples,
+            ));
+        }
+        let png = dir.join("calibration.png");
+        plot::stress_strain(
+            &png,
+            &format!("calibration at sigma2 = {} kPa", base.loading.confining_kpa),
+            &series,
+            &base.lab_curve.name,
+            &base.lab_curve.points,
+        )
+        .map_err(|e| anyhow::anyhow!("cannot draw {}: {e}", png.display()))?;
+    }
+    let best = &c.rows[c.best];
+    let fitted = calibrate::fitted_landing(&landing, best.kn, best.mu);
+    calibrate::write_landing(
+        out_config,
+        &fitted,
+        &format!(
+            "Landing configuration with the dust contact law fitted by `lunar-dust calibrate`\n\
+             against {} at sigma2 = {} kPa: kn = ks = {:.3e} N/m, mu = {} (misfit {:.1} kPa).\n\
+             Everything else from {}.",
+            base.lab_curve.name,
+            base.loading.confining_kpa,
+            best.kn,
+            best.mu,
+            best.misfit_kpa,
+            landing_config.display()
+        ),
+    )?;
+    if json {
+        println!("{}", calibrate::json(&c));
+    } else {
+        print!("{}", calibrate::table(&c));
+        println!(
+            "best fit: kn = ks = {:.3e} N/m, mu = {} (deviator at 4 % {:.1} kPa vs the lab's curve; misfit {:.1} kPa); written to {}",
+            best.kn,
+            best.mu,
+            best.deviator_at_4pct_kpa,
+            best.misfit_kpa,
+            out_config.display()
+        );
     }
     Ok(())
 }
@@ -620,6 +967,100 @@ fn sweep(
     };
     plots().map_err(|e| anyhow::anyhow!("plotting: {e}"))?;
     eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn bench_triaxial(config: &Path, json: bool) -> Result<()> {
+    let cfg = TriaxialConfig::load(config)?;
+    let mut bars = TriaxialBars::new(false);
+    let t = std::time::Instant::now();
+    let mut cached = false;
+    let specimen = triaxial::load_or_compact(&cfg, &mut |p| {
+        cached |= matches!(p, TriaxialProgress::Cached(_));
+        bars.update(p)
+    });
+    let specimen = specimen?;
+    let compaction_this_run = t.elapsed().as_secs_f64();
+    let run = triaxial::run(&cfg, &specimen, &mut |p| bars.update(p));
+    bars.finish();
+    let s = run?.summary;
+    let spheres = s.grain_spheres + s.membrane_spheres;
+    let threads = if cfg.threads > 0 {
+        cfg.threads
+    } else {
+        rayon::current_num_threads()
+    };
+    let rows = [
+        (
+            "compaction",
+            specimen.compaction_steps,
+            specimen.compaction_wall_s,
+        ),
+        (
+            "consolidation",
+            s.consolidation_steps,
+            s.consolidation_wall_s,
+        ),
+        ("shearing", s.steps, s.shear_wall_s),
+    ];
+    if json {
+        let phases: Vec<_> = rows
+            .iter()
+            .map(|(name, steps, wall)| {
+                serde_json::json!({"phase": name, "steps": steps, "wall_s": wall,
+                    "simulated_s": *steps as f64 * s.dt_s})
+            })
+            .collect();
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&serde_json::json!({
+                "config": config.display().to_string(), "threads": threads,
+                "grains": s.grains, "grain_spheres": s.grain_spheres,
+                "membrane_spheres": s.membrane_spheres, "dt_s": s.dt_s,
+                "compaction_cached": cached, "phases": phases,
+                "run_wall_s": s.wall_s, "deviator_at_4pct_kpa": s.deviator_at_4pct_kpa,
+            }))?
+        );
+        return Ok(());
+    }
+    println!(
+        "triaxial benchmark: {} ({} grains, {} grain spheres + {} membrane spheres, dt {:.3e} s, {threads} threads)",
+        config.display(),
+        s.grains,
+        s.grain_spheres,
+        s.membrane_spheres,
+        s.dt_s
+    );
+    println!(
+        "{:>14} {:>9} {:>12} {:>9} {:>16}",
+        "phase", "steps", "simulated s", "wall s", "sphere-steps/s"
+    );
+    for (name, steps, wall) in rows {
+        println!(
+            "{name:>14} {steps:>9} {:>12.4} {wall:>9.1} {:>16.3e}",
+            steps as f64 * s.dt_s,
+            (spheres as f64 * steps as f64) / wall.max(1e-9)
+        );
+    }
+    println!(
+        "run to {:.0} % strain (consolidation + shearing): {:.1} s wall; compaction {} ({:.1} s when computed{})",
+        100.0 * cfg.loading.max_axial_strain,
+        s.wall_s,
+        if cached { "cached" } else { "computed now" },
+        specimen.compaction_wall_s,
+        if cached {
+            String::new()
+        } else {
+            format!(", {compaction_this_run:.1} s with loading")
+        }
+    );
+    println!(
+        "deviator at 4 %: {:.1} kPa, peak {:.1} kPa at {:.2} %, {}",
+        s.deviator_at_4pct_kpa,
+        s.peak_kpa,
+        100.0 * s.peak_strain,
+        s.behaviour()
+    );
     Ok(())
 }
 

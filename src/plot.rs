@@ -188,3 +188,65 @@ pub fn step_points(h: &crate::stats::Histogram) -> Vec<(f64, f64)> {
     }
     pts
 }
+
+/// A stress–strain figure: deviator (kPa) against axial strain (%) for each run, with the lab
+/// curve's reference points drawn as circles.
+pub fn stress_strain(
+    path: &Path,
+    title: &str,
+    runs: &[Series],
+    lab_label: &str,
+    lab_points: &[[f64; 2]],
+) -> PlotResult {
+    font();
+    let root = BitMapBackend::new(path, (900, 600)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let all = runs
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .chain(lab_points.iter().map(|p| (100.0 * p[0], p[1])));
+    let (mut x1, mut y0, mut y1) = (0.0f64, 0.0f64, 1.0f64);
+    for (x, y) in all {
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 26))
+        .margin(15)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(0.0..x1.max(1e-3) * 1.02, y0..y1 * 1.1)?;
+    chart
+        .configure_mesh()
+        .x_desc("axial strain, %")
+        .y_desc("deviator stress, kPa")
+        .label_style(("sans-serif", 16))
+        .draw()?;
+    for (i, s) in runs.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        chart
+            .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    if !lab_points.is_empty() {
+        chart
+            .draw_series(
+                lab_points
+                    .iter()
+                    .map(|p| Circle::new((100.0 * p[0], p[1]), 6, BLACK.filled())),
+            )?
+            .label(lab_label.to_string())
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
+    }
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::LowerRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 16))
+        .draw()?;
+    root.present()?;
+    Ok(())
+}

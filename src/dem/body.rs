@@ -39,6 +39,9 @@ pub struct BodyInit {
     pub angular_velocity_radps: Vec3,
     /// Free or prescribed.
     pub motion: Motion,
+    /// Bodies sharing a non-zero collision group never touch each other (the overlapping
+    /// spheres of a bonded membrane); 0 touches everything.
+    pub collision_group: u32,
 }
 
 impl BodyInit {
@@ -50,6 +53,7 @@ impl BodyInit {
             velocity_mps: Vec3::zeros(),
             angular_velocity_radps: Vec3::zeros(),
             motion: Motion::Free,
+            collision_group: 0,
         }
     }
 }
@@ -146,6 +150,8 @@ pub struct Spheres {
     pub offset: Vec<Vec3>,
     /// Contact material.
     pub material: Vec<MaterialId>,
+    /// Collision group of the owning body (see [`BodyInit::collision_group`]).
+    pub collision_group: Vec<u32>,
 }
 
 impl Spheres {

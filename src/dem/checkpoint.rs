@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use super::Vec3;
 use super::body::{Bodies, Spheres};
+use super::bond::Bonds;
 use super::error::{DemError, DemResult};
 use super::material::MaterialTable;
 use super::neighbor::{HistoryEntry, LevelSet};
@@ -24,7 +25,7 @@ use super::world::{World, WorldParams};
 
 const MAGIC: &[u8; 8] = b"LDCHKPT\0";
 /// Format version; bump on any change to [`WorldState`].
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 #[derive(Serialize, Deserialize)]
 struct WorldState {
@@ -35,6 +36,7 @@ struct WorldState {
     bodies: Bodies,
     spheres: Spheres,
     index_of: Vec<u32>,
+    bonds: Bonds,
     pair_history: Vec<HistoryEntry>,
     wall_history: Vec<HistoryEntry>,
     time_s: f64,
@@ -61,6 +63,7 @@ impl World {
             bodies: self.bodies.clone(),
             spheres: self.spheres.clone(),
             index_of: self.index_of.clone(),
+            bonds: self.bonds.clone(),
             pair_history,
             wall_history,
             time_s: self.time_s,
@@ -192,9 +195,14 @@ impl World {
             ));
         }
         let s = &st.spheres;
-        if [s.body.len(), s.offset.len(), s.material.len()]
-            .iter()
-            .any(|&l| l != ns)
+        if [
+            s.body.len(),
+            s.offset.len(),
+            s.material.len(),
+            s.collision_group.len(),
+        ]
+        .iter()
+        .any(|&l| l != ns)
         {
             return Err(DemError::InvalidModel(
                 "sphere arrays differ in length".into(),
@@ -263,6 +271,29 @@ impl World {
                 "contact history names unknown spheres".into(),
             ));
         }
+        let bn = st.bonds.len();
+        if [
+            st.bonds.b.len(),
+            st.bonds.rest_length_m.len(),
+            st.bonds.params.len(),
+            st.bonds.shear_m.len(),
+        ]
+        .iter()
+        .any(|&l| l != bn)
+            || st
+                .bonds
+                .a
+                .iter()
+                .chain(&st.bonds.b)
+                .any(|id| id.0 as usize >= nb)
+        {
+            return Err(DemError::InvalidModel(
+                "bond arrays are broken or name unknown bodies".into(),
+            ));
+        }
+        for (k, p) in st.bonds.params.iter().enumerate() {
+            p.validate(&format!("bond[{k}]"))?;
+        }
         for m in st.materials.iter() {
             m.validate()?;
         }
@@ -279,6 +310,7 @@ impl World {
         world.bodies = st.bodies;
         world.spheres = st.spheres;
         world.index_of = st.index_of;
+        world.bonds = st.bonds;
         world.time_s = st.time_s;
         world.steps = st.steps;
         world.levels = LevelSet::new(&world.spheres.kin);

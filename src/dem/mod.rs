@@ -9,8 +9,9 @@
 //! |---|---|
 //! | [`material`] | contact materials, mixing rule |
 //! | [`shape`] | clump templates, union mass properties |
-//! | [`body`] | body and sphere arrays, motion kinds |
-//! | [`wall`] | planes, boxes, prescribed motion |
+//! | [`body`] | body and sphere arrays, motion kinds, collision groups |
+//! | [`bond`] | bonds between spheres (a flexible membrane) |
+//! | [`wall`] | planes, boxes, cylinders, prescribed motion |
 //! | [`contact`] | the force law |
 //! | [`lanes`] | one law, evaluated one or four contacts at a time |
 //! | [`grid`], [`neighbor`] | cell lists, Verlet lists, contact history |
@@ -23,6 +24,7 @@
 
 pub mod activity;
 pub mod body;
+pub mod bond;
 pub mod checkpoint;
 pub mod contact;
 pub mod error;
@@ -43,6 +45,7 @@ pub type Vec3 = nalgebra::Vector3<f64>;
 
 pub use activity::SleepParams;
 pub use body::{BodyId, BodyInit, Motion};
+pub use bond::BondParams;
 pub use contact::NormalDashpot;
 pub use error::{DemError, DemResult};
 pub use material::{Material, MaterialId};

@@ -127,6 +127,8 @@ pub struct BuildInput<'a> {
     pub kin: &'a [SphereKin],
     /// Body of each sphere.
     pub body: &'a [u32],
+    /// Collision group of each sphere: spheres of one non-zero group have no pairs.
+    pub collision_group: &'a [u32],
     /// Walls.
     pub walls: &'a [Wall],
     /// Skin, m.
@@ -254,6 +256,7 @@ impl ContactLists {
         let ri = inp.kin[i].radius;
         let li = levels.level[i] as usize;
         let bi = inp.body[i];
+        let gi = inp.collision_group[i];
         let want_gap = extra_reach_m > 0.0;
         // Finer levels own their pairs with this sphere unless they do not list (sleepers), or
         // unless the clearance search needs to see them.
@@ -265,7 +268,7 @@ impl ContactLists {
             let hi = xi + Vec3::repeat(reach);
             levels.grids[lb].for_each_in_box(&lo, &hi, |j| {
                 let ju = j as usize;
-                if ju == i || inp.body[ju] == bi {
+                if ju == i || inp.body[ju] == bi || (gi != 0 && inp.collision_group[ju] == gi) {
                     return;
                 }
                 let other_lists = listing[ju] != 0;

@@ -1,5 +1,6 @@
-//! Walls: infinite planes (one-sided half-space boundaries) and solid axis-aligned boxes, each
-//! with an optional prescribed translation velocity (a moving platen). Walls are infinitely
+//! Walls: infinite planes (one-sided half-space boundaries), solid axis-aligned boxes and the
+//! inside of vertical cylinders (LAMMPS' `zcylinder`: a mould holding a triaxial specimen),
+//! each with an optional prescribed translation velocity (a moving platen). Walls are infinitely
 //! heavy: a sphere–wall contact uses the sphere's body mass as its effective mass.
 //!
 //! Rigid bodies made of spheres (a sphere-built platen, the lander disc) are bodies, not walls:
@@ -28,6 +29,14 @@ pub enum WallShape {
         center_m: Vec3,
         /// Half side lengths, m.
         half_extents_m: Vec3,
+    },
+    /// The inside of an infinitely tall cylinder about the vertical line through `axis_m`:
+    /// grains within radius `radius_m` of the axis.
+    ZCylinder {
+        /// A point of the axis, m (its z is irrelevant).
+        axis_m: Vec3,
+        /// Inner radius, m.
+        radius_m: f64,
     },
 }
 
@@ -66,6 +75,16 @@ impl Wall {
                 center_m,
                 half_extents_m,
             },
+            material,
+            velocity_mps: Vec3::zeros(),
+        }
+    }
+
+    /// A fixed vertical cylinder holding grains inside it.
+    pub fn z_cylinder(name: &str, axis_m: Vec3, radius_m: f64, material: MaterialId) -> Self {
+        Wall {
+            name: name.into(),
+            shape: WallShape::ZCylinder { axis_m, radius_m },
             material,
             velocity_mps: Vec3::zeros(),
         }
@@ -112,6 +131,10 @@ impl Wall {
                     super::error::require_positive(format!("{}.{a}", p("half_extents_m")), *h)?;
                 }
             }
+            WallShape::ZCylinder { axis_m, radius_m } => {
+                require_finite_vec(&p("axis_m"), axis_m)?;
+                super::error::require_positive(p("radius_m"), *radius_m)?;
+            }
         }
         Ok(())
     }
@@ -153,6 +176,16 @@ impl Wall {
                     (-best.0, best.1)
                 }
             }
+            WallShape::ZCylinder { axis_m, radius_m } => {
+                // d = R − ρ, the normal pointing from the wall towards the axis.
+                let (dx, dy) = (x.x - axis_m.x, x.y - axis_m.y);
+                let rho = (dx * dx + dy * dy).sqrt();
+                if rho > 0.0 {
+                    (radius_m - rho, Vec3::new(-dx / rho, -dy / rho, 0.0))
+                } else {
+                    (*radius_m, Vec3::x())
+                }
+            }
         }
     }
 
@@ -162,6 +195,7 @@ impl Wall {
         match &mut self.shape {
             WallShape::Plane { point_m, .. } => *point_m += dx,
             WallShape::Cuboid { center_m, .. } => *center_m += dx,
+            WallShape::ZCylinder { axis_m, .. } => *axis_m += dx,
         }
     }
 }

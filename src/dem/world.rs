@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use super::Vec3;
 use super::activity::SleepParams;
 use super::body::{Bodies, BodyId, BodyInit, Motion, SphereKin, Spheres};
+use super::bond::{BondParams, Bonds, bond_pass};
 use super::contact::NormalDashpot;
 use super::error::{DemError, DemResult, require_finite, require_finite_vec, require_positive};
 use super::forces::{ForceInput, SphereSums, contact_pass};
@@ -184,6 +185,10 @@ pub struct World {
     pub(crate) spheres: Spheres,
     pub(crate) index_of: Vec<u32>,
     pub(crate) lists: ContactLists,
+    pub(crate) bonds: Bonds,
+    /// Sum of the bond forces and torques on each body (body index), from the last force pass.
+    bond_force: Vec<Vec3>,
+    bond_torque: Vec<Vec3>,
     sums: SphereSums,
     pub(crate) levels: LevelSet,
     pos_at_build: Vec<Vec3>,
@@ -239,6 +244,9 @@ impl World {
             spheres: Spheres::default(),
             index_of: Vec::new(),
             lists: ContactLists::default(),
+            bonds: Bonds::default(),
+            bond_force: Vec::new(),
+            bond_torque: Vec::new(),
             sums: SphereSums::default(),
             levels: LevelSet::default(),
             pos_at_build: Vec::new(),
@@ -424,6 +432,7 @@ impl World {
             self.spheres.body.push(b);
             self.spheres.offset.push(*o);
             self.spheres.material.push(material);
+            self.spheres.collision_group.push(init.collision_group);
         }
         bd.sphere_start.push(self.spheres.len() as u32);
         self.index_of.push(b);
@@ -445,11 +454,75 @@ impl World {
         self.add_body(&ScaledClump::sphere(radius_m, rho), material, init)
     }
 
+    /// Joins two one-sphere bodies by a bond ([`super::bond`]) whose rest length is their
+    /// present distance; returns its index. Bonded bodies should share a collision group if
+    /// their spheres overlap. Sleeping is refused for a world with bonds (a bond does not wake
+    /// its partner).
+    pub fn add_bond(&mut self, a: BodyId, b: BodyId, params: BondParams) -> DemResult<usize> {
+        let what = format!("bond[{}]", self.bonds.len());
+        params.validate(&what)?;
+        let nb = self.index_of.len() as u32;
+        for id in [a, b] {
+            if id.0 >= nb {
+                return Err(DemError::InvalidModel(format!(
+                    "{what}: unknown body {}",
+                    id.0
+                )));
+            }
+            if !self.bodies.single[self.index(id)] {
+                return Err(DemError::InvalidModel(format!(
+                    "{what}: body {} is not a one-sphere body (bonds join single spheres)",
+                    id.0
+                )));
+            }
+        }
+        if a == b {
+            return Err(DemError::InvalidModel(format!(
+                "{what}: a body cannot be bonded to itself"
+            )));
+        }
+        let len = (self.position(b) - self.position(a)).norm();
+        require_positive(format!("{what}.rest_length_m"), len)?;
+        self.bonds.push(a, b, len, params);
+        self.structure_dirty = true;
+        self.forces_valid = false;
+        Ok(self.bonds.len() - 1)
+    }
+
+    /// The bonds.
+    pub fn bonds(&self) -> &Bonds {
+        &self.bonds
+    }
+
+    /// Sum of the bond forces on a body in the last force pass, N.
+    pub fn bond_force(&self, id: BodyId) -> Vec3 {
+        self.bond_force
+            .get(self.index(id))
+            .copied()
+            .unwrap_or_else(Vec3::zeros)
+    }
+
+    /// The force the body's contacts (with spheres and walls) exert on it in the last force
+    /// pass, N: its total force less gravity, its applied force and its bonds.
+    pub fn contact_force(&self, id: BodyId) -> Vec3 {
+        let b = self.index(id);
+        let mut f = self.bodies.force[b] - self.bodies.applied_force[b] - self.bond_force(id);
+        if self.bodies.motion[b] == Motion::Free {
+            f -= self.params.gravity_mps2 * self.bodies.mass[b];
+        }
+        f
+    }
+
     /// Resolves what depends on the model's structure: size levels, skin, time step. Called by
     /// [`World::step`]; call it directly to see the time step before running.
     pub fn prepare(&mut self) -> DemResult<()> {
         if !self.structure_dirty {
             return Ok(());
+        }
+        if !self.bonds.is_empty() && self.params.sleep.enabled {
+            return Err(DemError::InvalidModel(
+                "sleep: a world with bonds cannot sleep (a bond does not wake its partner)".into(),
+            ));
         }
         let n = self.spheres.len();
         let (pairs, walls) = self.lists.export_history();
@@ -603,13 +676,58 @@ impl World {
             };
             est.add_body(&format!("body {}", self.bodies.id[b].0), &inertia, &mine);
         }
-        est.finish()
+        let mut est = est.finish();
+        self.add_bond_modes(&mut est);
+        est
+    }
+
+    /// Tightens the step estimate by the bonds: a body's bonds add their stiffness to its
+    /// contacts'. Binary bound per bond `ω² = k·(1/ma + 1/mb)` (the stiffer of kn, ks); the
+    /// critical step of the stiffest-bonded body adds `Σk/m` to the contact mode's `ω²`.
+    fn add_bond_modes(&self, est: &mut StepEstimate) {
+        if self.bonds.is_empty() {
+            return;
+        }
+        let nb = self.bodies.len();
+        let mut k_sum = vec![0.0f64; nb];
+        let mut worst_bound = (f64::INFINITY, 0usize);
+        for k in 0..self.bonds.len() {
+            let (ia, ib) = (self.index(self.bonds.a[k]), self.index(self.bonds.b[k]));
+            let p = &self.bonds.params[k];
+            let stiff = p.normal_stiffness_n_per_m.max(p.shear_stiffness_n_per_m);
+            k_sum[ia] += stiff;
+            k_sum[ib] += stiff;
+            let inv = self.bodies.inv_mass[ia] + self.bodies.inv_mass[ib];
+            let step = super::timestep::mode_step((stiff * inv).sqrt(), p.damping_ratio);
+            if step < worst_bound.0 {
+                worst_bound = (step, k);
+            }
+        }
+        if worst_bound.0 < est.stable_bound_s {
+            est.stable_bound_s = worst_bound.0;
+            est.bound_mode = format!("bond {}", worst_bound.1);
+        }
+        let beta = self
+            .bonds
+            .params
+            .iter()
+            .map(|p| p.damping_ratio)
+            .fold(0.0, f64::max);
+        let omega2 = (0..nb)
+            .map(|b| k_sum[b] * self.bodies.inv_mass[b])
+            .fold(0.0, f64::max);
+        let bond_step = super::timestep::mode_step(omega2.sqrt(), beta);
+        if bond_step.is_finite() {
+            est.critical_s = 1.0 / (est.critical_s.powi(-2) + bond_step.powi(-2)).sqrt();
+        }
+        est.default_s = est.safety * est.critical_s.min(est.stable_bound_s);
     }
 
     fn build_input(&self) -> BuildInput<'_> {
         BuildInput {
             kin: &self.spheres.kin,
             body: &self.spheres.body,
+            collision_group: &self.spheres.collision_group,
             walls: &self.walls,
             skin_m: self.skin_m,
             asleep: &self.sphere_asleep,
@@ -674,6 +792,27 @@ impl World {
             self.wall_force[s.wall as usize] -= s.force;
         }
         self.counters.contacts += t.elapsed();
+    }
+
+    /// Bond forces at the current state into the per-body bond sums.
+    fn bond_forces(&mut self, dt_s: f64) {
+        if self.bonds.is_empty() {
+            return;
+        }
+        let nb = self.bodies.len();
+        self.bond_force.resize(nb, Vec3::zeros());
+        self.bond_torque.resize(nb, Vec3::zeros());
+        let (index_of, start, kin) = (&self.index_of, &self.bodies.sphere_start, &self.spheres.kin);
+        bond_pass(
+            &mut self.bonds,
+            |id| {
+                let b = index_of[id.0 as usize] as usize;
+                (b, kin[start[b] as usize])
+            },
+            dt_s,
+            &mut self.bond_force,
+            &mut self.bond_torque,
+        );
     }
 
     /// Sets the per-sphere kinematics from the body state (after bodies were added or a
@@ -835,6 +974,8 @@ impl World {
             &sp.offset,
         );
         let inertia = &bd.inertia;
+        let has_bonds = !self.bonds.is_empty();
+        let (bond_f, bond_t) = (&self.bond_force, &self.bond_torque);
         let body_step = |b: usize| -> f64 {
             let range = sstart[b] as usize..sstart[b + 1] as usize;
             let free = motion[b] == Motion::Free;
@@ -846,7 +987,13 @@ impl World {
                     let s = range.start;
                     let k = kin.get(s);
                     let (f, tq) = if pass.gather {
-                        (applied[b] + g * mass[b] + *sum_f.get(s), *sum_t.get(s))
+                        let (mut f, mut tq) =
+                            (applied[b] + g * mass[b] + *sum_f.get(s), *sum_t.get(s));
+                        if has_bonds {
+                            f += bond_f[b];
+                            tq += bond_t[b];
+                        }
+                        (f, tq)
                     } else {
                         (*force.get(b), *torque.get(b))
                     };
@@ -893,6 +1040,10 @@ impl World {
                         f += g * mass[b];
                     }
                     let mut tq = Vec3::zeros();
+                    if has_bonds {
+                        f += bond_f[b];
+                        tq += bond_t[b];
+                    }
                     for s in range.clone() {
                         f += *sum_f.get(s);
                         tq += *sum_t.get(s);
@@ -1104,6 +1255,7 @@ impl World {
                 self.rebuild_lists();
             }
             self.contact_forces(0.0);
+            self.bond_forces(0.0);
             self.refresh_activity();
             self.body_pass(BodyPass::GATHER)?;
             self.forces_valid = true;
@@ -1124,6 +1276,7 @@ impl World {
                 self.rebuild_lists();
             }
             self.contact_forces(self.dt_s);
+            self.bond_forces(self.dt_s);
             self.time_s += self.dt_s;
             self.steps += 1;
             self.counters.steps += 1;
@@ -1439,6 +1592,10 @@ impl World {
         let old = std::mem::take(&mut self.bodies);
         let old_sp = std::mem::take(&mut self.spheres);
         let mut sphere_map = vec![0u32; old_sp.len()];
+        let old_bond = (
+            std::mem::take(&mut self.bond_force),
+            std::mem::take(&mut self.bond_torque),
+        );
         let mut bd = Bodies::default();
         let mut sp = Spheres::default();
         bd.sphere_start.push(0);
@@ -1463,12 +1620,17 @@ impl World {
             bd.asleep.push(old.asleep[b]);
             bd.rest_s.push(old.rest_s[b]);
             self.index_of[old.id[b].0 as usize] = new_b as u32;
+            if let (Some(f), Some(t)) = (old_bond.0.get(b), old_bond.1.get(b)) {
+                self.bond_force.push(*f);
+                self.bond_torque.push(*t);
+            }
             for s in old.spheres(b) {
                 sphere_map[s] = sp.len() as u32;
                 sp.kin.push(old_sp.kin[s]);
                 sp.body.push(new_b as u32);
                 sp.offset.push(old_sp.offset[s]);
                 sp.material.push(old_sp.material[s]);
+                sp.collision_group.push(old_sp.collision_group[s]);
             }
             bd.sphere_start.push(sp.len() as u32);
         }

@@ -58,7 +58,12 @@ pub fn fnv1a(bytes: &[u8]) -> u64 {
 
 /// The shape library a configuration uses.
 pub fn shape_library(cfg: &BedConfig) -> DemResult<ShapeLibrary> {
-    match &cfg.shapes_file {
+    load_library(cfg.shapes_file.as_deref())
+}
+
+/// The built-in shapes, or those of a shape-library file.
+pub(crate) fn load_library(file: Option<&Path>) -> DemResult<ShapeLibrary> {
+    match file {
         None => Ok(ShapeLibrary::paper()),
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|e| DemError::Io {
@@ -70,7 +75,11 @@ pub fn shape_library(cfg: &BedConfig) -> DemResult<ShapeLibrary> {
     }
 }
 
-fn pick_shapes(lib: &ShapeLibrary, names: &[String], key: &str) -> DemResult<Vec<UnitShape>> {
+pub(crate) fn pick_shapes(
+    lib: &ShapeLibrary,
+    names: &[String],
+    key: &str,
+) -> DemResult<Vec<UnitShape>> {
     names
         .iter()
         .map(|n| {
@@ -217,7 +226,7 @@ fn width(cfg: &LandingConfig) -> f64 {
 }
 
 /// Mean volume of a clump drawn uniformly from the shapes and from R1 in [a, b], m³.
-fn mean_volume(shapes: &[UnitShape], a: f64, b: f64) -> f64 {
+pub(crate) fn mean_volume(shapes: &[UnitShape], a: f64, b: f64) -> f64 {
     let mean_unit = shapes.iter().map(|s| s.volume).sum::<f64>() / shapes.len() as f64;
     let mean_r3 = if b > a {
         (b.powi(4) - a.powi(4)) / (4.0 * (b - a))

@@ -4,3 +4,4 @@
 pub mod bed;
 pub mod landing;
 pub mod packing;
+pub mod triaxial;

@@ -103,23 +103,26 @@ pub fn place(spec: &PackingSpec) -> DemResult<Vec<Placement>> {
                 (iy as f64 + 0.5) * cell + jitter(&mut rng),
                 (iz as f64 + 0.5) * cell + jitter(&mut rng),
             );
-        // Uniform random rotation (Shoemake).
-        let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
-        let tau = std::f64::consts::TAU;
-        let q = nalgebra::Quaternion::new(
-            u1.sqrt() * (tau * u3).cos(),
-            (1.0 - u1).sqrt() * (tau * u2).sin(),
-            (1.0 - u1).sqrt() * (tau * u2).cos(),
-            u1.sqrt() * (tau * u3).sin(),
-        );
         out.push(Placement {
             shape,
             r1_m: r1,
             position_m: centre,
-            orientation: UnitQuaternion::new_normalize(q),
+            orientation: random_orientation(&mut rng),
         });
     }
     Ok(out)
+}
+
+/// A uniformly random rotation (Shoemake's method), from three draws of `rng`.
+pub fn random_orientation(rng: &mut ChaCha8Rng) -> UnitQuaternion<f64> {
+    let (u1, u2, u3): (f64, f64, f64) = (rng.random(), rng.random(), rng.random());
+    let tau = std::f64::consts::TAU;
+    UnitQuaternion::new_normalize(nalgebra::Quaternion::new(
+        u1.sqrt() * (tau * u3).cos(),
+        (1.0 - u1).sqrt() * (tau * u2).sin(),
+        (1.0 - u1).sqrt() * (tau * u2).cos(),
+        u1.sqrt() * (tau * u3).sin(),
+    ))
 }
 
 /// Adds placed grains to a world as free clumps of `material` at rest; returns their ids.

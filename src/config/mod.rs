@@ -10,6 +10,9 @@ use thiserror::Error;
 
 use crate::dem::SleepParams;
 
+pub mod triaxial;
+pub use triaxial::TriaxialConfig;
+
 /// A configuration that cannot be used.
 #[derive(Debug, Error)]
 pub enum ConfigError {
@@ -42,7 +45,7 @@ pub enum ConfigError {
     },
 }
 
-fn invalid(key: &str, value: impl std::fmt::Display, requirement: &str) -> ConfigError {
+pub(crate) fn invalid(key: &str, value: impl std::fmt::Display, requirement: &str) -> ConfigError {
     ConfigError::Invalid {
         key: key.to_string(),
         value: value.to_string(),
@@ -50,7 +53,7 @@ fn invalid(key: &str, value: impl std::fmt::Display, requirement: &str) -> Confi
     }
 }
 
-fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
+pub(crate) fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -58,7 +61,7 @@ fn positive(key: &str, v: f64) -> Result<(), ConfigError> {
     }
 }
 
-fn in_range(key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<(), ConfigError> {
+pub(crate) fn in_range(key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<(), ConfigError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(())
     } else {
@@ -99,7 +102,7 @@ impl Default for MaterialConfig {
 }
 
 impl MaterialConfig {
-    fn validate(&self, at: &str) -> Result<(), ConfigError> {
+    pub(crate) fn validate(&self, at: &str) -> Result<(), ConfigError> {
         positive(&format!("{at}.density_kg_per_m3"), self.density_kg_per_m3)?;
         positive(
             &format!("{at}.normal_stiffness_n_per_m"),

@@ -1,0 +1,60 @@
+# The paper's triaxial test (paper-summary section 4): the lab specimen, 39 mm x 80 mm, of the
+# four clump shapes with R1 1-2.5 mm at 2770 kg/m^3, inside a membrane of 1 mm spheres in 79
+# rings, confined at 26 kPa and sheared to 10 % axial strain. The grains are compacted with
+# friction to porosity 0.40 in a rigid mould; under the membrane at 26 kPa the porosity read
+# from the membrane's envelope is then about 0.35, the paper's.
+# Every key is shown with its default; a file need only name what it changes.
+gravity_mps2: 9.81
+specimen:
+  diameter_m: 0.039
+  height_m: 0.080
+  target_porosity: 0.40       # in the mould (see the header)
+  r1_min_m: 0.001
+  r1_max_m: 0.0025
+  shapes: [angular, sub-angular, elongated, sub-rounded]
+  seed: 1
+grains:                      # the contact law being calibrated (kn = ks, mu)
+  density_kg_per_m3: 2770
+  normal_stiffness_n_per_m: 1.0e5
+  tangential_stiffness_n_per_m: 1.0e5
+  friction_coefficient: 0.3
+  normal_damping_ratio: 0.7
+  tangential_damping_ratio: 0.7
+membrane:
+  sphere_radius_m: 0.001
+  layers: 79
+  middle_spacing: 0.6        # centre spacing in the middle ring, sphere diameters
+  end_spacing: 0.75          # ... in the end rings (fewer spheres)
+  bond_normal_stiffness_n_per_m: 100
+  bond_shear_stiffness_n_per_m: 100
+  bond_damping_ratio: 0.7
+  material:
+    density_kg_per_m3: 2770
+    normal_stiffness_n_per_m: 1.0e5
+    tangential_stiffness_n_per_m: 1.0e5
+    friction_coefficient: 0.0
+    normal_damping_ratio: 0.7
+    tangential_damping_ratio: 0.7
+platen:                      # rigid platens and the mould; mu 1: the grains meet them with
+  density_kg_per_m3: 2770    # their own mu (the smaller one wins), rough ends as in the lab
+  normal_stiffness_n_per_m: 1.0e5
+  tangential_stiffness_n_per_m: 1.0e5
+  friction_coefficient: 1.0
+  normal_damping_ratio: 0.7
+  tangential_damping_ratio: 0.7
+preparation:
+  compaction_friction: 0.3   # 0 would give the densest packing
+  compaction_speed_mps: 0.2
+  rest_speed_fraction: 0.1     # at rest: rms speed below this x the shearing platen speed
+  stress_tolerance: 0.02
+  max_phase_time_s: 2.0
+loading:
+  confining_kpa: 26
+  axial_strain_rate_per_s: 1.0   # inertial number ~1e-3 at this grain size
+  max_axial_strain: 0.10
+  sample_strain: 0.0025
+  update_every_steps: 20
+lab_curve:
+  name: lunar regolith simulant (paper)
+  points: [[0.04, 97.0], [0.05, 100.0], [0.075, 100.0], [0.10, 100.0]]
+threads: 0

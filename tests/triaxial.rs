@@ -1,0 +1,311 @@
+//! The triaxial test on a reduced specimen (tests/data/triaxial_small.yaml: the lab cylinder
+//! with fewer, larger grains and a coarser membrane) against the paper's trends and the
+//! membrane's own target: the confining stress it applies, stiffer → larger deviator, more
+//! friction → larger deviator, μ = 0.3 hardening and μ = 0.5 softening, a curve that does not
+//! change when the loading speed halves (quasi-static), and the calibration's table, best fit
+//! and fitted landing configuration.
+
+use std::path::{Path, PathBuf};
+use std::sync::{Mutex, OnceLock};
+
+use lunar_dust::calibrate::{self, TriaxialOverrides};
+use lunar_dust::config::{LandingConfig, TriaxialConfig};
+use lunar_dust::scenario::triaxial::{self, TriaxialRun, smoothed};
+
+fn base() -> TriaxialConfig {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/triaxial_small.yaml");
+    let mut cfg = TriaxialConfig::load(&path).expect("small specimen config");
+    cfg.cache_dir = Some(PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("triaxial-cache"));
+    cfg
+}
+
+/// Compacts the shared specimen once (under a lock); every run then reads it from the cache.
+fn ensure_specimen(base: &TriaxialConfig) {
+    static COMPACT: Mutex<()> = Mutex::new(());
+    let _one = COMPACT.lock().unwrap_or_else(|e| e.into_inner());
+    triaxial::load_or_compact(base, &mut |_| {}).expect("compaction");
+}
+
+/// Runs one case on the shared specimen, to `max_strain`.
+fn run(kn: f64, mu: f64, rate_factor: f64, max_strain: f64) -> TriaxialRun {
+    let base = base();
+    let mut cfg = calibrate::with_overrides(
+        &base,
+        &TriaxialOverrides {
+            kn_n_per_m: Some(kn),
+            mu: Some(mu),
+            confining_kpa: None,
+        },
+    )
+    .expect("overrides");
+    cfg.loading.axial_strain_rate_per_s *= rate_factor;
+    cfg.loading.max_axial_strain = max_strain;
+    ensure_specimen(&base);
+    calibrate::run_on(&base, &cfg, &mut |_| {}).expect("triaxial run")
+}
+
+/// The calibration over kn 1e5 and μ 0.3, 0.5 (the paper's two regimes), computed once: its
+/// runs are the base case and the high-friction case of the other tests.
+fn grid() -> &'static calibrate::Calibration {
+    static GRID: OnceLock<calibrate::Calibration> = OnceLock::new();
+    GRID.get_or_init(|| {
+        let base = base();
+        ensure_specimen(&base);
+        calibrate::calibrate(&base, &[1e5], &[0.3, 0.5], &mut |_, _, _| {}).expect("grid")
+    })
+}
+
+/// The base case (kn 1e5, μ 0.3).
+fn base_run() -> &'static TriaxialRun {
+    &grid().runs[0]
+}
+
+fn smooth_at(r: &TriaxialRun, e: f64) -> f64 {
+    let c = smoothed(&r.samples, 2);
+    let rows: Vec<_> = r
+        .samples
+        .iter()
+        .zip(&c)
+        .map(|(s, &(_, d))| triaxial::TriaxialSample {
+            deviator_kpa: d,
+            ..*s
+        })
+        .collect();
+    triaxial::deviator_at(&rows, e)
+}
+
+#[test]
+fn membrane_applies_the_confining_stress_and_holds_the_grains() {
+    let r = base_run();
+    let s = &r.summary;
+    eprintln!("{s:#?}");
+    assert!(r.samples.len() >= 40, "rows to 10 %: {}", r.samples.len());
+    let last = r.samples.last().unwrap();
+    assert!(
+        (last.axial_strain - 0.10).abs() < 0.005,
+        "ends at {}",
+        last.axial_strain
+    );
+    for row in &r.samples {
+        let dev = (row.confining_kpa - 26.0).abs() / 26.0;
+        assert!(
+            dev < 0.05,
+            "membrane pressure {:.2} kPa at strain {:.4} is {:.1} % off 26 kPa",
+            row.confining_kpa,
+            row.axial_strain,
+            100.0 * dev
+        );
+    }
+    assert_eq!(s.escaped_grains, 0);
+    // The specimen bulges as it shortens: its mean radius grows.
+    assert!(last.mean_radius_m > r.samples[0].mean_radius_m);
+    // Quasi-static by the usual measure.
+    assert!(s.inertial_number < 1e-2, "I = {}", s.inertial_number);
+    // The compaction reached the target porosity (the grain count is chosen for it; relieved
+    // to σ2 in the mould the specimen springs back a little).
+    let target = base().specimen.target_porosity;
+    assert!(
+        s.porosity_compacted >= target - 1e-3 && s.porosity_compacted < target + 0.02,
+        "compacted porosity {}",
+        s.porosity_compacted
+    );
+}
+
+#[test]
+fn stiffer_contacts_give_a_larger_deviator() {
+    let soft = base_run();
+    // Stiffness shows early, where the curve rises: run the stiffer case to 2.5 %.
+    let stiff = run(2.5e5, 0.3, 1.0, 0.025);
+    for e in [0.005, 0.01, 0.02] {
+        let (a, b) = (smooth_at(soft, e), smooth_at(&stiff, e));
+        eprintln!("strain {e}: kn 1e5 {a:.1} kPa, kn 2.5e5 {b:.1} kPa");
+        assert!(
+            b > a,
+            "at strain {e}: kn 2.5e5 gives {b:.1} kPa, kn 1e5 {a:.1} kPa"
+        );
+    }
+}
+
+#[test]
+fn friction_raises_the_deviator_and_turns_hardening_into_softening() {
+    let low = base_run();
+    let high = &grid().runs[1];
+    eprintln!("mu 0.3: {:#?}\nmu 0.5: {:#?}", low.summary, high.summary);
+    for e in [0.02, 0.04, 0.06] {
+        let (a, b) = (smooth_at(low, e), smooth_at(high, e));
+        assert!(
+            b > a,
+            "at strain {e}: mu 0.5 gives {b:.1} kPa, mu 0.3 {a:.1} kPa"
+        );
+    }
+    assert!(
+        !low.summary.softening,
+        "mu 0.3 should harden: drop after the peak {:.1} %",
+        100.0 * low.summary.drop_after_peak
+    );
+    assert!(
+        high.summary.softening,
+        "mu 0.5 should soften: drop after the peak {:.1} %",
+        100.0 * high.summary.drop_after_peak
+    );
+    assert!(high.summary.peak_strain < 0.08);
+}
+
+#[test]
+fn halving_the_loading_speed_leaves_the_curve_unchanged() {
+    // To 5 % at half speed (twice the steps per strain).
+    let fast = base_run();
+    let slow = run(1e5, 0.3, 0.5, 0.05);
+    assert!((slow.summary.inertial_number - 0.5 * fast.summary.inertial_number).abs() < 1e-12);
+    // The curve at both speeds from 1.5 % (past the first steep rise, where inertia shows
+    // most) to 5 %.
+    let strains = [0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05];
+    let pairs: Vec<(f64, f64)> = strains
+        .iter()
+        .map(|&e| (smooth_at(fast, e), smooth_at(&slow, e)))
+        .collect();
+    for (e, (a, b)) in strains.iter().zip(&pairs) {
+        eprintln!("strain {e}: rate 1 {a:.1} kPa, rate 1/2 {b:.1} kPa");
+    }
+    let mean_fast = pairs.iter().map(|p| p.0).sum::<f64>() / pairs.len() as f64;
+    let mean_gap = pairs.iter().map(|p| (p.0 - p.1).abs()).sum::<f64>() / pairs.len() as f64;
+    eprintln!("mean |difference| {mean_gap:.2} kPa over a mean of {mean_fast:.1} kPa");
+    assert!(
+        mean_gap < 0.10 * mean_fast,
+        "halving the speed moved the curve by {mean_gap:.2} kPa on average ({mean_fast:.1} kPa)"
+    );
+}
+
+#[test]
+fn calibration_names_the_best_fit_and_writes_a_landing_config() {
+    // The grid's best row is the one nearer the lab curve, its table and JSON carry the
+    // figures, and the fitted file loads as a landing configuration.
+    let base = base();
+    let c = grid();
+    assert_eq!(c.rows.len(), 2);
+    let lab = &base.lab_curve.points;
+    let misfits: Vec<f64> = c
+        .runs
+        .iter()
+        .map(|r| calibrate::misfit_kpa(&r.samples, lab))
+        .collect();
+    let best = if misfits[0] <= misfits[1] { 0 } else { 1 };
+    assert_eq!(c.best, best);
+    for (row, run) in c.rows.iter().zip(&c.runs) {
+        assert_eq!(row.deviator_at_4pct_kpa, run.summary.deviator_at_4pct_kpa);
+        // The deviator at 4 % lies between the rows around 4 %.
+        let (lo, hi) = run
+            .samples
+            .windows(2)
+            .find(|w| w[0].axial_strain <= 0.04 && w[1].axial_strain >= 0.04)
+            .map(|w| {
+                (
+                    w[0].deviator_kpa.min(w[1].deviator_kpa),
+                    w[0].deviator_kpa.max(w[1].deviator_kpa),
+                )
+            })
+            .expect("rows around 4 %");
+        assert!(row.deviator_at_4pct_kpa >= lo && row.deviator_at_4pct_kpa <= hi);
+    }
+    let json: serde_json::Value = serde_json::from_str(&calibrate::json(c)).unwrap();
+    for key in [
+        "kn",
+        "mu",
+        "deviator_at_4pct_kpa",
+        "peak_kpa",
+        "peak_strain",
+    ] {
+        assert!(json[0].get(key).is_some(), "JSON rows lack {key}");
+    }
+    assert_eq!(json[1]["mu"], 0.5);
+    let table = calibrate::table(c);
+    println!("{table}");
+    assert!(table.contains("<- best fit"), "{table}");
+    let landing =
+        LandingConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("config/paper_disc.yaml"))
+            .unwrap();
+    let row = &c.rows[c.best];
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fitted_landing.yaml");
+    calibrate::write_landing(
+        &out,
+        &calibrate::fitted_landing(&landing, row.kn, row.mu),
+        "test",
+    )
+    .unwrap();
+    let back = LandingConfig::load(&out).unwrap();
+    assert_eq!(back.dust.normal_stiffness_n_per_m, row.kn);
+    assert_eq!(back.dust.tangential_stiffness_n_per_m, row.kn);
+    assert_eq!(back.dust.friction_coefficient, row.mu);
+    assert_eq!(back.bed, landing.bed);
+}
+
+#[test]
+fn bad_triaxial_configs_name_the_key() {
+    let cases = [
+        ("specimen:\n  diameter_m: -0.039\n", "specimen.diameter_m"),
+        (
+            "specimen:\n  target_porosity: 0.95\n",
+            "specimen.target_porosity",
+        ),
+        (
+            "grains:\n  friction_coefficient: .nan\n",
+            "grains.friction_coefficient",
+        ),
+        ("membrane:\n  layers: 10\n", "membrane.layers"),
+        ("loading:\n  confining_kpa: 0\n", "loading.confining_kpa"),
+        (
+            "loading:\n  axial_strain_rate_per_s: 1.0e9\n",
+            "loading.axial_strain_rate_per_s",
+        ),
+        (
+            "lab_curve:\n  points: [[0.05, 100], [0.04, 97]]\n",
+            "lab_curve.points[1]",
+        ),
+        ("loading:\n  confinig_kpa: 26\n", "confinig_kpa"),
+        ("specimen: [1, 2\n", "<text>"),
+    ];
+    for (yaml, key) in cases {
+        let e = TriaxialConfig::from_yaml(yaml, "<text>")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key), "{yaml:?} -> {e}");
+    }
+    // An out-of-range override is refused, naming the key.
+    let e = calibrate::with_overrides(
+        &TriaxialConfig::default(),
+        &TriaxialOverrides {
+            kn_n_per_m: Some(-1.0),
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("grains.normal_stiffness_n_per_m"), "{e}");
+    // The shipped paper config is valid and is the paper's test.
+    let paper = TriaxialConfig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("config/triaxial_paper.yaml"),
+    )
+    .unwrap();
+    assert_eq!(paper.membrane.layers, 79);
+    assert_eq!(paper.loading.confining_kpa, 26.0);
+    assert_eq!(paper.specimen.diameter_m, 0.039);
+}
+
+#[test]
+fn the_stress_strain_figure_is_a_png() {
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stress_strain.png");
+    let series = lunar_dust::plot::Series {
+        label: "simulated".into(),
+        points: vec![(0.0, 0.0), (2.0, 60.0), (4.0, 95.0), (10.0, 100.0)],
+    };
+    lunar_dust::plot::stress_strain(
+        &path,
+        "test",
+        &[series],
+        "lab",
+        &TriaxialConfig::default().lab_curve.points,
+    )
+    .unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n");
+}
