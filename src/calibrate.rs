@@ -103,17 +103,31 @@ pub struct CalibrationRow {
     pub wall_s: f64,
 }
 
+/// A grid point whose run failed.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct FailedPoint {
+    /// kn = ks, N/m.
+    pub kn: f64,
+    /// μ.
+    pub mu: f64,
+    /// Why.
+    pub error: String,
+}
+
 /// A finished calibration.
 pub struct Calibration {
-    /// Rows in grid order (kn outer, μ inner).
+    /// Rows of the runs that finished, in grid order (kn outer, μ inner).
     pub rows: Vec<CalibrationRow>,
-    /// The runs, same order.
+    /// Their runs, same order.
     pub runs: Vec<TriaxialRun>,
-    /// Index of the best fit (smallest misfit).
+    /// Grid points whose run failed (the others still count).
+    pub failed: Vec<FailedPoint>,
+    /// Index of the best fit (smallest misfit) in `rows`.
     pub best: usize,
 }
 
-/// Runs the grid.
+/// Runs the grid. A point whose run fails is recorded in [`Calibration::failed`] and the grid
+/// goes on; it is an error only if every point fails.
 pub fn calibrate(
     base: &TriaxialConfig,
     kns: &[f64],
@@ -124,9 +138,10 @@ pub fn calibrate(
     let total = kns.len() * mus.len();
     let mut rows = Vec::with_capacity(total);
     let mut runs = Vec::with_capacity(total);
+    let mut failed = Vec::new();
     for &kn in kns {
         for &mu in mus {
-            let k = runs.len();
+            let k = runs.len() + failed.len();
             let cfg = with_overrides(
                 base,
                 &TriaxialOverrides {
@@ -135,7 +150,18 @@ pub fn calibrate(
                     confining_kpa: None,
                 },
             )?;
-            let r = run_on(base, &cfg, &mut |p| progress(k, total, p))?;
+            let r = match run_on(base, &cfg, &mut |p| progress(k, total, p)) {
+                Ok(r) => r,
+                Err(e) => {
+                    tracing::warn!("calibration point kn = {kn}, mu = {mu} failed: {e}");
+                    failed.push(FailedPoint {
+                        kn,
+                        mu,
+                        error: e.to_string(),
+                    });
+                    continue;
+                }
+            };
             let s = &r.summary;
             rows.push(CalibrationRow {
                 kn,
@@ -151,10 +177,22 @@ pub fn calibrate(
             runs.push(r);
         }
     }
-    let best = (0..rows.len())
-        .min_by(|&a, &b| rows[a].misfit_kpa.total_cmp(&rows[b].misfit_kpa))
-        .expect("non-empty");
-    Ok(Calibration { rows, runs, best })
+    let Some(best) =
+        (0..rows.len()).min_by(|&a, &b| rows[a].misfit_kpa.total_cmp(&rows[b].misfit_kpa))
+    else {
+        anyhow::bail!(
+            "every calibration run failed; the first: kn = {}, mu = {}: {}",
+            failed[0].kn,
+            failed[0].mu,
+            failed[0].error
+        );
+    };
+    Ok(Calibration {
+        rows,
+        runs,
+        failed,
+        best,
+    })
 }
 
 /// The calibration table as text.
@@ -184,6 +222,12 @@ pub fn table(c: &Calibration) -> String {
             r.porosity_initial,
             r.wall_s,
             if i == c.best { "  <- best fit" } else { "" }
+        ));
+    }
+    for f in &c.failed {
+        out.push_str(&format!(
+            "{:>10.3e} {:>5.2} failed: {}\n",
+            f.kn, f.mu, f.error
         ));
     }
     out

@@ -6,8 +6,13 @@
 //! Engineering* 2011).
 //!
 //! Layers, each knowing only those above it in this list:
-//! - [`dem`]: the engine (bodies, contacts, walls, integration, checkpoints);
-//! - [`bench`]: the standard throughput benchmark.
+//! - [`dem`]: the engine (bodies, contacts, bonds, walls, integration, checkpoints);
+//! - [`config`]: the YAML configurations, validated;
+//! - [`scenario`]: the settled bed, the lander, the triaxial test;
+//! - [`stats`], [`predict`]: the levitation statistics and the predictor;
+//! - [`calibrate`]: the contact law fitted to a lab triaxial curve;
+//! - [`ros`], [`bag`]: the ROS 2 node and the MCAP bags, front ends over the predictor;
+//! - [`bench`], [`report`], [`plot`]: benchmarks, tables, figures.
 //!
 //! ```
 //! use lunar_dust::dem::{BodyInit, Material, Vec3, Wall, World, WorldParams};

@@ -763,6 +763,17 @@ fn calibrate_cmd(
         .map_err(|e| anyhow::anyhow!("cannot draw {}: {e}", png.display()))?;
     }
     let best = &c.rows[c.best];
+    let edge = |v: f64, all: &[f64]| {
+        all.len() > 1
+            && (v == all.iter().copied().fold(f64::INFINITY, f64::min)
+                || v == all.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+    };
+    if edge(best.kn, kns) || edge(best.mu, mus) {
+        eprintln!(
+            "warning: the best fit (kn = {:.3e} N/m, mu = {}) lies on the grid's edge: the lab curve may be outside the grid; widen it",
+            best.kn, best.mu
+        );
+    }
     let fitted = calibrate::fitted_landing(&landing, best.kn, best.mu);
     calibrate::write_landing(
         out_config,
@@ -781,6 +792,9 @@ fn calibrate_cmd(
     )?;
     if json {
         println!("{}", calibrate::json(&c));
+        for f in &c.failed {
+            eprintln!("failed: kn = {}, mu = {}: {}", f.kn, f.mu, f.error);
+        }
     } else {
         print!("{}", calibrate::table(&c));
         println!(
@@ -1055,11 +1069,15 @@ fn bench_triaxial(config: &Path, json: bool) -> Result<()> {
         }
     );
     println!(
-        "deviator at 4 %: {:.1} kPa, peak {:.1} kPa at {:.2} %, {}",
+        "deviator at 4 %: {:.1} kPa, peak {:.1} kPa at {:.2} %, {} (drop after peak {:.1} %); porosity {:.3} in the mould, {:.3} under the membrane; inertial number {:.1e}",
         s.deviator_at_4pct_kpa,
         s.peak_kpa,
         100.0 * s.peak_strain,
-        s.behaviour()
+        s.behaviour(),
+        100.0 * s.drop_after_peak,
+        s.porosity_compacted,
+        s.porosity_initial,
+        s.inertial_number
     );
     Ok(())
 }

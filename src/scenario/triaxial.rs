@@ -368,10 +368,17 @@ fn rest_speed(cfg: &TriaxialConfig) -> f64 {
         * cfg.specimen.height_m
 }
 
+/// Stiffness at which the platen servo's gain was tuned, N/m.
+const SERVO_REFERENCE_STIFFNESS_N_PER_M: f64 = 1e5;
+
 /// Velocity of a servo-controlled top platen for the relative stress error `e = (σ − σt)/σt`,
-/// m/s (up when over-stressed): proportional, at most the compaction speed.
+/// m/s (up when over-stressed): proportional, at most the compaction speed, and inversely
+/// proportional to the grains' stiffness above the one it was tuned at, so that the stress
+/// change per update stays the same (a stiffer specimen answers a given platen travel with
+/// proportionally more stress: at a fixed gain the servo overshoots and oscillates).
 fn servo_velocity(cfg: &TriaxialConfig, e: f64) -> f64 {
-    0.5 * cfg.preparation.compaction_speed_mps * e.clamp(-2.0, 2.0)
+    let soften = (SERVO_REFERENCE_STIFFNESS_N_PER_M / cfg.grains.normal_stiffness_n_per_m).min(1.0);
+    0.5 * cfg.preparation.compaction_speed_mps * soften * e.clamp(-2.0, 2.0)
 }
 
 /// Builds and compacts a specimen in its mould (no cache).
