@@ -85,3 +85,21 @@ fn damaged_truncated_and_foreign_checkpoints_are_refused() {
     let missing = World::load_checkpoint(std::path::Path::new("/nonexistent/dir/x.ckpt"), None);
     assert!(matches!(missing, Err(DemError::Io { .. })));
 }
+
+#[test]
+fn a_version_2_checkpoint_still_loads() {
+    // The committed test beds were written before bonds and collision groups (format 2).
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/beds");
+    let path = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "ckpt"))
+        .expect("a committed bed");
+    let bytes = std::fs::read(&path).unwrap();
+    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 2);
+    let mut w = lunar_dust::dem::World::load_checkpoint(&path, None).unwrap();
+    assert!(w.bonds().is_empty());
+    assert!(w.spheres().collision_group.iter().all(|&g| g == 0));
+    assert_eq!(w.spheres().collision_group.len(), w.sphere_count());
+    w.run(10).unwrap();
+}

@@ -26,6 +26,61 @@ use super::world::{World, WorldParams};
 const MAGIC: &[u8; 8] = b"LDCHKPT\0";
 /// Format version; bump on any change to [`WorldState`].
 pub const FORMAT_VERSION: u32 = 3;
+/// The previous version (no bonds, no collision groups), still read: cached beds survive.
+const FORMAT_VERSION_2: u32 = 2;
+
+/// Sphere arrays as version 2 stored them.
+#[derive(Deserialize)]
+struct SpheresV2 {
+    kin: Vec<super::body::SphereKin>,
+    body: Vec<u32>,
+    offset: Vec<Vec3>,
+    material: Vec<super::material::MaterialId>,
+}
+
+/// The world as version 2 stored it.
+#[derive(Deserialize)]
+struct WorldStateV2 {
+    params: WorldParams,
+    materials: MaterialTable,
+    walls: Vec<Wall>,
+    wall_force: Vec<Vec3>,
+    bodies: Bodies,
+    spheres: SpheresV2,
+    index_of: Vec<u32>,
+    pair_history: Vec<HistoryEntry>,
+    wall_history: Vec<HistoryEntry>,
+    time_s: f64,
+    steps: u64,
+    forces_valid: bool,
+}
+
+impl From<WorldStateV2> for WorldState {
+    fn from(v: WorldStateV2) -> Self {
+        let n = v.spheres.kin.len();
+        WorldState {
+            params: v.params,
+            materials: v.materials,
+            walls: v.walls,
+            wall_force: v.wall_force,
+            bodies: v.bodies,
+            spheres: Spheres {
+                kin: v.spheres.kin,
+                body: v.spheres.body,
+                offset: v.spheres.offset,
+                material: v.spheres.material,
+                collision_group: vec![0; n],
+            },
+            index_of: v.index_of,
+            bonds: Bonds::default(),
+            pair_history: v.pair_history,
+            wall_history: v.wall_history,
+            time_s: v.time_s,
+            steps: v.steps,
+            forces_valid: v.forces_valid,
+        }
+    }
+}
 
 #[derive(Serialize, Deserialize)]
 struct WorldState {
@@ -127,10 +182,12 @@ impl World {
         let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
         let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap());
         let version = u32_at(8);
-        if version != FORMAT_VERSION {
+        if version != FORMAT_VERSION && version != FORMAT_VERSION_2 {
             return Err(refuse(
                 origin,
-                format!("format version {version}, this build reads {FORMAT_VERSION}"),
+                format!(
+                    "format version {version}, this build reads {FORMAT_VERSION_2} and {FORMAT_VERSION}"
+                ),
             ));
         }
         let fingerprint = u64_at(12);
@@ -159,8 +216,14 @@ impl World {
                 ));
             }
         }
-        let st: WorldState = postcard::from_bytes(payload)
-            .map_err(|e| refuse(origin, format!("cannot decode: {e}")))?;
+        let decode_err = |e: postcard::Error| refuse(origin, format!("cannot decode: {e}"));
+        let st: WorldState = if version == FORMAT_VERSION_2 {
+            postcard::from_bytes::<WorldStateV2>(payload)
+                .map_err(decode_err)?
+                .into()
+        } else {
+            postcard::from_bytes(payload).map_err(decode_err)?
+        };
         Self::from_state(st).map_err(|e| refuse(origin, format!("inconsistent state: {e}")))
     }
 
