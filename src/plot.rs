@@ -6,6 +6,7 @@
 use std::path::Path;
 use std::sync::Once;
 
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 use crate::predict::Prediction;
@@ -36,6 +37,21 @@ const COLOURS: [RGBColor; 12] = [
     RGBColor(0, 0, 128),
     RGBColor(0, 0, 0),
 ];
+
+type Chart<'a, 'b> =
+    ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Draws each series as a labelled line in the palette's colours.
+fn draw_lines(chart: &mut Chart<'_, '_>, series: &[Series]) -> PlotResult {
+    for (i, s) in series.iter().enumerate() {
+        let c = COLOURS[i % COLOURS.len()];
+        chart
+            .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))?
+            .label(s.label.clone())
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    Ok(())
+}
 
 /// One curve: label and (x, y) points.
 pub struct Series {
@@ -92,13 +108,7 @@ pub fn lines(
         .y_desc(y_label)
         .label_style(("sans-serif", 16))
         .draw()?;
-    for (i, s) in series.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
-        chart
-            .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))?
-            .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
+    draw_lines(&mut chart, series)?;
     if series.len() > 1 || series.first().is_some_and(|s| !s.label.is_empty()) {
         chart
             .configure_series_labels()
@@ -229,13 +239,7 @@ pub fn stress_strain(
         .y_desc("deviator stress, kPa")
         .label_style(("sans-serif", 16))
         .draw()?;
-    for (i, s) in runs.iter().enumerate() {
-        let c = COLOURS[i % COLOURS.len()];
-        chart
-            .draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2)))?
-            .label(s.label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
-    }
+    draw_lines(&mut chart, runs)?;
     if !lab_points.is_empty() {
         chart
             .draw_series(
