@@ -2,7 +2,7 @@
 # four clump shapes with R1 1-2.5 mm at 2770 kg/m^3, inside a membrane of 1 mm spheres in 79
 # rings, confined at 26 kPa and sheared to 10 % axial strain. The grains are compacted with
 # friction to porosity 0.40 in a rigid mould; under the membrane at 26 kPa the porosity read
-# from the membrane's envelope is then about 0.35, the paper's.
+# from the membrane's envelope is then 0.37 (measured; the paper's is about 0.35).
 # Every key is shown with its default; a file need only name what it changes.
 gravity_mps2: 9.81
 specimen:

@@ -17,9 +17,9 @@ pub struct SpecimenConfig {
     /// Height, m (80 mm).
     pub height_m: f64,
     /// Porosity in the mould the grain count is chosen for: solid volume = (1 − n)·π·D²/4·H.
-    /// The default 0.40 with frictional compaction gives about 0.35 once the membrane has
+    /// The default 0.40 with frictional compaction reads 0.35–0.37 once the membrane has
     /// consolidated the specimen (its measured envelope; it presses into the surface voids),
-    /// the paper's initial porosity; compacted frictionless to 0.35 in the mould the clumps
+    /// near the paper's initial 0.35; compacted frictionless to 0.35 in the mould the clumps
     /// are dense (a peak and softening already at μ = 0.3).
     pub target_porosity: f64,
     /// Smallest circumscribed radius R1, m.
