@@ -139,6 +139,8 @@ pub fn calibrate(
     let mut rows = Vec::with_capacity(total);
     let mut runs = Vec::with_capacity(total);
     let mut failed = Vec::new();
+    // One compacted specimen serves the whole grid: read (or made) once.
+    let specimen = triaxial::load_or_compact(base, &mut |p| progress(0, total, p))?;
     for &kn in kns {
         for &mu in mus {
             let k = runs.len() + failed.len();
@@ -150,7 +152,7 @@ pub fn calibrate(
                     confining_kpa: None,
                 },
             )?;
-            let r = match run_on(base, &cfg, &mut |p| progress(k, total, p)) {
+            let r = match triaxial::run(&cfg, &specimen, &mut |p| progress(k, total, p)) {
                 Ok(r) => r,
                 Err(e) => {
                     tracing::warn!("calibration point kn = {kn}, mu = {mu} failed: {e}");

@@ -196,8 +196,8 @@ pub struct TriaxialConfig {
     pub lab_curve: LabCurveConfig,
     /// Threads (0: all cores).
     pub threads: usize,
-    /// Where compacted specimens are cached (default: `target/lunar-dust-cache` under the
-    /// working directory, as the bed cache).
+    /// Where compacted specimens are cached (default: where beds are, `$LUNAR_DUST_CACHE`
+    /// or `~/.cache/lunar-dust`).
     pub cache_dir: Option<PathBuf>,
 }
 

@@ -148,11 +148,14 @@ pub enum BedProgress {
     Saved(PathBuf),
 }
 
-/// The cache directory: the config's, else `$LUNAR_DUST_CACHE`, else the user cache.
+/// The cache directory: the config's, else [`default_cache_dir`].
 pub fn cache_dir(cfg: &LandingConfig) -> PathBuf {
-    if let Some(d) = &cfg.cache_dir {
-        return d.clone();
-    }
+    cfg.cache_dir.clone().unwrap_or_else(default_cache_dir)
+}
+
+/// The cache directory of a configuration that names none: `$LUNAR_DUST_CACHE`, else the
+/// user cache (`$XDG_CACHE_HOME/lunar-dust`, `~/.cache/lunar-dust`).
+pub fn default_cache_dir() -> PathBuf {
     if let Some(d) = std::env::var_os("LUNAR_DUST_CACHE") {
         return PathBuf::from(d);
     }

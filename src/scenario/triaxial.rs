@@ -196,11 +196,11 @@ fn model_err(msg: impl Into<String>) -> DemError {
     DemError::InvalidModel(msg.into())
 }
 
-/// Cache directory: the config's, else `$LUNAR_DUST_CACHE`, else the user cache.
+/// Cache directory: the config's, else the one beds use by default.
 fn cache_dir(cfg: &TriaxialConfig) -> PathBuf {
-    cfg.cache_dir.clone().unwrap_or_else(|| {
-        crate::scenario::bed::cache_dir(&crate::config::LandingConfig::default())
-    })
+    cfg.cache_dir
+        .clone()
+        .unwrap_or_else(crate::scenario::bed::default_cache_dir)
 }
 
 #[derive(Serialize)]
@@ -680,8 +680,7 @@ impl Membrane {
     }
 
     /// Sets every free sphere's inward force for confining stress `sigma2_pa`.
-    fn apply_pressure(&self, world: &mut World, sigma2_pa: f64) -> DemResult<()> {
-        let p = &self.profile(world);
+    fn apply_pressure(&self, world: &mut World, p: &Profile, sigma2_pa: f64) -> DemResult<()> {
         for (i, r) in self.rings.iter().enumerate() {
             if !r.free {
                 continue;
@@ -739,6 +738,8 @@ impl Membrane {
 
 /// The run's state at one update.
 struct Measure {
+    /// The membrane's shape it was measured on (the pressure update uses it too).
+    profile: Profile,
     sigma1_pa: f64,
     membrane_pa: f64,
     radius_m: f64,
@@ -755,6 +756,7 @@ fn measure(world: &World, membrane: &Membrane) -> Measure {
         membrane_pa: membrane.measured_pressure(world, &p),
         radius_m: radius,
         volume_m3: volume,
+        profile: p,
     }
 }
 
@@ -792,7 +794,8 @@ pub fn run(
     world.prepare()?;
     let dt = world.dt_s();
     let max_steps = (cfg.preparation.max_phase_time_s / dt).ceil() as u64;
-    membrane.apply_pressure(&mut world, sigma2)?;
+    let initial = membrane.profile(&world);
+    membrane.apply_pressure(&mut world, &initial, sigma2)?;
     // Consolidation: servo the top platen (and its ring) to σ1 = σ2.
     let tol = cfg.preparation.stress_tolerance;
     let mut steps = 0u64;
@@ -801,7 +804,7 @@ pub fn run(
         world.run(every)?;
         steps += every;
         let m = measure(&world, &membrane);
-        membrane.apply_pressure(&mut world, sigma2)?;
+        membrane.apply_pressure(&mut world, &m.profile, sigma2)?;
         let e = (m.sigma1_pa - sigma2) / sigma2;
         let v = Vec3::new(0.0, 0.0, servo_velocity(cfg, e));
         world.set_wall_velocity(TOP, v)?;
@@ -869,7 +872,7 @@ pub fn run(
             world.run(every)?;
             shear_steps += every;
             let m = measure(&world, &membrane);
-            membrane.apply_pressure(&mut world, sigma2)?;
+            membrane.apply_pressure(&mut world, &m.profile, sigma2)?;
             let strain = (bottom_z(&world) - z0) / h0;
             for (a, v) in acc.iter_mut().zip([
                 strain,
