@@ -28,6 +28,30 @@ use super::wall::Wall;
 /// Spheres per block of the force pass (fixes the summation order; see the module docs).
 pub const BLOCK: usize = 1024;
 
+/// Pairs per run of the two phases of a block (see [`contact_pass`]): small enough that a
+/// run's partners stay in the first-level cache between the phases.
+const PAIR_RUN: usize = 256;
+
+/// How many pairs ahead phase 1 prefetches a partner's kinematics.
+const PREFETCH_AHEAD: usize = 12;
+
+/// Asks for the cache lines of `v` (a hint; no effect on results).
+#[inline(always)]
+fn prefetch<T>(v: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+        let p = (v as *const T).cast::<i8>();
+        // SAFETY: a prefetch never faults and `p .. p + size_of::<T>()` is one live value.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            _mm_prefetch::<_MM_HINT_T0>(p.add(std::mem::size_of::<T>() - 1));
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = v;
+}
+
 /// Read-only state of a force pass.
 pub struct ForceInput<'a> {
     /// Kinematics of every sphere.
@@ -126,6 +150,9 @@ pub struct SphereSums {
     pub block_start: Vec<u32>,
     /// First body of each block (len = blocks + 1).
     pub block_body_start: Vec<u32>,
+    /// Every sphere's centre and radius `[x, y, z, r]`, copied from the kinematics at the
+    /// start of a pass: phase 1 reads a third of the bytes it would read there.
+    centres: Vec<[f64; 4]>,
 }
 
 impl SphereSums {
@@ -451,6 +478,16 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
     let n = inp.kin.len();
     sums.force.resize(n, Vec3::zeros());
     sums.torque.resize(n, Vec3::zeros());
+    sums.centres.resize(n, [0.0; 4]);
+    sums.centres
+        .par_chunks_mut(BLOCK)
+        .zip(inp.kin.par_chunks(BLOCK))
+        .for_each(|(c, k)| {
+            for (c, k) in c.iter_mut().zip(k) {
+                *c = [k.pos.x, k.pos.y, k.pos.z, k.radius];
+            }
+        });
+    let centres = &sums.centres;
     let blocks = sums.block_count();
     let block_start = &sums.block_start;
     let start = &lists.start;
@@ -490,64 +527,74 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
         let walls = unsafe { wall_slots.slice(wall_start[lo] as usize..wall_start[hi] as usize) };
         bf.fill(Vec3::zeros());
         bt.fill(Vec3::zeros());
-        // Phase 1, one flat loop over the block's pairs: which pairs touch (compacted into
+        // The block's pairs in runs of [`PAIR_RUN`], each run in two phases, so that the
+        // partners phase 1 fetched are still in the nearest cache when phase 2 evaluates them.
+        // Phase 1, one flat loop over the run's pairs: which pairs touch (compacted into
         // `touching` without a data-dependent branch); a pair that came apart forgets its
         // history. Only pairs whose state changed write anything.
         let touching = &mut scratch.touching;
-        if touching.len() < pe - ps {
-            touching.resize(pe - ps, 0);
-        }
-        let mut count = 0usize;
-        for k in ps..pe {
-            if inp.asleep[owner[k] as usize] & inp.asleep[partner[k] as usize] != 0 {
-                // Two sleepers listed in case one wakes: nothing to evaluate yet.
-                continue;
-            }
-            let (a, b) = (&kin[owner[k] as usize], &kin[partner[k] as usize]);
-            let (dx, dy, dz) = (a.pos.x - b.pos.x, a.pos.y - b.pos.y, a.pos.z - b.pos.z);
-            let rsum = a.radius + b.radius;
-            let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
-            touching[count] = k as u32;
-            count += hit as usize;
-            if let (true, Some(c)) = (hit, inp.contact_count) {
-                use std::sync::atomic::Ordering::Relaxed;
-                c[owner[k] as usize].fetch_add(1, Relaxed);
-                c[partner[k] as usize].fetch_add(1, Relaxed);
-            }
-            if let Some(w) = &inp.wake {
-                let (i, j) = (owner[k] as usize, partner[k] as usize);
-                if hit && inp.asleep[i] != inp.asleep[j] {
-                    // An awake sphere touching a sleeping one: wake it if it comes fast or
-                    // pushes deep.
-                    let (awake, sleeper) = if inp.asleep[i] == 0 { (i, j) } else { (j, i) };
-                    let overlap = rsum - (dx * dx + dy * dy + dz * dz).sqrt();
-                    let fast = kin[awake].vel.norm_squared() > w.wake_speed_mps * w.wake_speed_mps;
-                    let deep = overlap > w.wake_overlap_fraction * a.radius.min(b.radius);
-                    if fast || deep {
-                        scratch.wake.push(sleeper as u32);
+        touching.resize(PAIR_RUN, 0);
+        for run in (ps..pe).step_by(PAIR_RUN) {
+            let mut count = 0usize;
+            for k in run..(run + PAIR_RUN).min(pe) {
+                // The partners are scattered over the sphere arrays: fetch one a few pairs ahead
+                // (its centre for this phase, its kinematics for phase 2) so that its cache
+                // lines arrive while the pairs before it are checked.
+                if let Some(&p) = partner.get(k + PREFETCH_AHEAD) {
+                    prefetch(&centres[p as usize]);
+                    prefetch(&kin[p as usize]);
+                }
+                if inp.asleep[owner[k] as usize] & inp.asleep[partner[k] as usize] != 0 {
+                    // Two sleepers listed in case one wakes: nothing to evaluate yet.
+                    continue;
+                }
+                let (a, b) = (&centres[owner[k] as usize], &centres[partner[k] as usize]);
+                let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+                let rsum = a[3] + b[3];
+                let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
+                touching[count] = k as u32;
+                count += hit as usize;
+                if let (true, Some(c)) = (hit, inp.contact_count) {
+                    use std::sync::atomic::Ordering::Relaxed;
+                    c[owner[k] as usize].fetch_add(1, Relaxed);
+                    c[partner[k] as usize].fetch_add(1, Relaxed);
+                }
+                if let Some(w) = &inp.wake {
+                    let (i, j) = (owner[k] as usize, partner[k] as usize);
+                    if hit && inp.asleep[i] != inp.asleep[j] {
+                        // An awake sphere touching a sleeping one: wake it if it comes fast or
+                        // pushes deep.
+                        let (awake, sleeper) = if inp.asleep[i] == 0 { (i, j) } else { (j, i) };
+                        let overlap = rsum - (dx * dx + dy * dy + dz * dz).sqrt();
+                        let fast =
+                            kin[awake].vel.norm_squared() > w.wake_speed_mps * w.wake_speed_mps;
+                        let deep = overlap > w.wake_overlap_fraction * a[3].min(b[3]);
+                        if fast || deep {
+                            scratch.wake.push(sleeper as u32);
+                        }
+                    }
+                }
+                if hit as u8 != touch[k - ps] {
+                    touch[k - ps] = hit as u8;
+                    if !hit {
+                        xis[k - ps] = Vec3::zeros();
                     }
                 }
             }
-            if hit as u8 != touch[k - ps] {
-                touch[k - ps] = hit as u8;
-                if !hit {
-                    xis[k - ps] = Vec3::zeros();
-                }
-            }
+            // Phase 2: the law on the touching pairs.
+            touching_pairs(
+                &touching[..count],
+                owner,
+                partner,
+                xis,
+                ps,
+                (lo, hi),
+                bf,
+                bt,
+                &mut scratch.cross,
+                inp,
+            );
         }
-        // Phase 2: the law on the touching pairs.
-        touching_pairs(
-            &touching[..count],
-            owner,
-            partner,
-            xis,
-            ps,
-            (lo, hi),
-            bf,
-            bt,
-            &mut scratch.cross,
-            inp,
-        );
         for slot in walls.iter_mut() {
             let i = slot.sphere as usize;
             if inp.asleep[i] != 0 {
