@@ -264,7 +264,7 @@ pub fn write_landing(path: &Path, cfg: &LandingConfig, header: &str) -> anyhow::
     text.push_str(&body);
     // Refuse to write what would not load back.
     LandingConfig::from_yaml(&text, &path.display().to_string())?;
-    std::fs::write(path, text)
+    crate::fsutil::write_atomic(path, text.as_bytes())
         .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", path.display()))?;
     Ok(())
 }

@@ -44,6 +44,7 @@ pub mod bench;
 pub mod calibrate;
 pub mod config;
 pub mod dem;
+pub mod fsutil;
 pub mod plot;
 pub mod predict;
 pub mod report;

@@ -631,7 +631,8 @@ fn curve_series(label: String, samples: &[TriaxialSample]) -> Series {
 }
 
 fn write_file(path: &Path, text: &str) -> Result<()> {
-    std::fs::write(path, text).with_context(|| format!("cannot write {}", path.display()))
+    lunar_dust::fsutil::write_atomic(path, text.as_bytes())
+        .with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn triaxial_cmd(

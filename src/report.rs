@@ -1,7 +1,6 @@
 //! Writing predictions out: `prediction.json`, CSV series, the summary table, and for a sweep
 //! `sweep.csv` with one row per case.
 
-use std::io::Write;
 use std::path::Path;
 
 use crate::predict::Prediction;
@@ -36,16 +35,7 @@ pub fn write_prediction(dir: &Path, p: &Prediction, label: &str) -> anyhow::Resu
     Ok(())
 }
 
-/// Writes through a temporary file and a rename: a reader never sees half a file.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let tmp = path.with_extension("tmp");
-    {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-    }
-    std::fs::rename(tmp, path)
-}
+pub use crate::fsutil::write_atomic;
 
 /// The summary table of one prediction.
 pub fn summary(p: &Prediction) -> String {

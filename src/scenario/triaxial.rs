@@ -547,9 +547,9 @@ pub fn load_or_compact(
     }
     let spec = compact(cfg, progress)?;
     let saved = std::fs::create_dir_all(&dir)
-        .and_then(|_| std::fs::write(&path, &spec.checkpoint))
+        .and_then(|_| crate::fsutil::write_atomic(&path, &spec.checkpoint))
         .and_then(|_| {
-            std::fs::write(
+            crate::fsutil::write_atomic(
                 &meta,
                 serde_json::to_string(&(
                     spec.porosity,
@@ -558,7 +558,8 @@ pub fn load_or_compact(
                     spec.compaction_wall_s,
                     spec.compaction_steps,
                 ))
-                .expect("serialises"),
+                .expect("serialises")
+                .as_bytes(),
             )
         });
     if let Err(e) = saved {
