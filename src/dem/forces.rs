@@ -332,16 +332,24 @@ fn touching_pairs_lanes<const N: usize>(
     for group in touching.chunks(N) {
         // Gather the group into lanes. A short group is padded with copies of its first pair,
         // whose results are dropped.
-        let mut g = [[0.0f64; 30]; N];
+        let mut g = [[0.0f64; 25]; N];
+        // The law's parameters per lane, gathered only when the materials differ.
+        let mut law = [[0.0f64; 5]; N];
         for (l, row) in g.iter_mut().enumerate() {
             let k = group[l.min(group.len() - 1)] as usize;
             let (i, j) = (owner[k] as usize, partner[k] as usize);
             let (ka, kb) = (&kin[i], &kin[j]);
             let x = &xis[k - ps];
-            let p = match &uniform {
-                Some(p) => p,
-                None => inp.materials.pair(inp.material[i], inp.material[j]),
-            };
+            if uniform.is_none() {
+                let p = inp.materials.pair(inp.material[i], inp.material[j]);
+                law[l] = [
+                    p.kn,
+                    p.ks,
+                    p.mu,
+                    p.normal_dashpot_coef,
+                    p.tangential_dashpot_coef,
+                ];
+            }
             *row = [
                 ka.pos.x,
                 ka.pos.y,
@@ -368,11 +376,6 @@ fn touching_pairs_lanes<const N: usize>(
                 x.x,
                 x.y,
                 x.z,
-                p.kn,
-                p.ks,
-                p.mu,
-                p.normal_dashpot_coef,
-                p.tangential_dashpot_coef,
             ];
         }
         let col = |c: usize| {
@@ -391,7 +394,19 @@ fn touching_pairs_lanes<const N: usize>(
         };
         let (a, b) = (side(0), side(11));
         let xi = V3::new(col(22), col(23), col(24));
-        let coef = (col(25), col(26), col(27), col(28), col(29));
+        let coef = match &uniform {
+            Some(p) => (
+                Lanes::splat(p.kn),
+                Lanes::splat(p.ks),
+                Lanes::splat(p.mu),
+                Lanes::splat(p.normal_dashpot_coef),
+                Lanes::splat(p.tangential_dashpot_coef),
+            ),
+            None => {
+                let c = |c: usize| Lanes(std::array::from_fn(|l| law[l][c]));
+                (c(0), c(1), c(2), c(3), c(4))
+            }
+        };
         let [f, ta, tb, xn] = sphere_pair(&a, &b, xi, coef, Lanes::splat(inp.dt_s), inp.law);
         for (l, &k) in group.iter().enumerate() {
             let k = k as usize;
