@@ -145,12 +145,7 @@ pub fn write_offline(
         Header, Quaternion, QuaternionStamped, Time, Twist, TwistStamped, Vector3,
     };
     let mut w = super::write::BagWriter::create(path)?;
-    let vel = w.add_topic(&topics.velocity, defs::TWIST_STAMPED, OfferedQos::DEFAULT)?;
-    let att = w.add_topic(
-        &topics.attitude,
-        defs::QUATERNION_STAMPED,
-        OfferedQos::DEFAULT,
-    )?;
+    let (vel, att) = w.add_input_topics(topics)?;
     let pred = w.add_topic(
         &topics.prediction,
         defs::DUST_PREDICTION,

@@ -200,12 +200,7 @@ impl DescentProfile {
         let v_h = self.touchdown_speed_mps * self.angle_deg.to_radians().sin();
 
         let mut w = BagWriter::create(path)?;
-        let vel = w.add_topic(&topics.velocity, defs::TWIST_STAMPED, OfferedQos::DEFAULT)?;
-        let att = w.add_topic(
-            &topics.attitude,
-            defs::QUATERNION_STAMPED,
-            OfferedQos::DEFAULT,
-        )?;
+        let (vel, att) = w.add_input_topics(topics)?;
         let alt = w.add_topic(&topics.altitude, defs::RANGE, OfferedQos::DEFAULT)?;
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let mut gauss = move |sigma: f64| {

@@ -171,6 +171,22 @@ impl BagWriter {
         self.add_topic_with_schema(topic, ty, &schema, qos, hash.as_deref())
     }
 
+    /// Adds the node's two lander inputs, velocity (`TwistStamped`) then attitude
+    /// (`QuaternionStamped`), under their configured names, as the node offers them.
+    pub fn add_input_topics(
+        &mut self,
+        topics: &crate::ros::config::Topics,
+    ) -> Result<(TopicId, TopicId), BagError> {
+        use crate::ros::definitions as defs;
+        let vel = self.add_topic(&topics.velocity, defs::TWIST_STAMPED, OfferedQos::DEFAULT)?;
+        let att = self.add_topic(
+            &topics.attitude,
+            defs::QUATERNION_STAMPED,
+            OfferedQos::DEFAULT,
+        )?;
+        Ok((vel, att))
+    }
+
     /// Adds `topic` with a schema text of the caller's (copying a topic from another bag) and,
     /// if known, its REP 2011 type hash (written as `topic_type_hash`, as rosbag2 does from
     /// Iron on; Humble bags have none).
