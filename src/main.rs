@@ -918,7 +918,7 @@ fn sweep(
         ));
         report::write_prediction(&dir, p, &label(p))?;
     }
-    report::write_atomic(&out.join("sweep.csv"), csv.as_bytes())?;
+    lunar_dust::fsutil::write_atomic(&out.join("sweep.csv"), csv.as_bytes())?;
     let curves = |f: &dyn Fn(&Prediction) -> Vec<(f64, f64)>| -> Vec<Series> {
         results
             .iter()

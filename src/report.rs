@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use crate::fsutil::write_atomic;
 use crate::predict::Prediction;
 
 /// Creates `dir` and writes `prediction.json`, `series.csv`, `snapshots.csv` and the figures.
@@ -34,8 +35,6 @@ pub fn write_prediction(dir: &Path, p: &Prediction, label: &str) -> anyhow::Resu
     crate::plot::prediction_figures(dir, p, label).map_err(|e| anyhow::anyhow!("plotting: {e}"))?;
     Ok(())
 }
-
-pub use crate::fsutil::write_atomic;
 
 /// The summary table of one prediction.
 pub fn summary(p: &Prediction) -> String {

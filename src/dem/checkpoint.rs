@@ -9,7 +9,6 @@
 //! are written to a temporary name and renamed, so an interrupted save never leaves a torn
 //! checkpoint in place of a good one.
 
-use std::io::Write;
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
@@ -147,13 +146,7 @@ impl World {
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(io)?;
         }
-        let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-        {
-            let mut f = std::fs::File::create(&tmp).map_err(io)?;
-            f.write_all(&bytes).map_err(io)?;
-            f.sync_all().map_err(io)?;
-        }
-        std::fs::rename(&tmp, path).map_err(io)
+        crate::fsutil::write_atomic(path, &bytes).map_err(io)
     }
 
     /// Loads a checkpoint saved by [`World::save_checkpoint`]. With `expected_fingerprint`,

@@ -32,7 +32,7 @@ pub const BLOCK: usize = 1024;
 /// run's partners stay in the first-level cache between the phases.
 const PAIR_RUN: usize = 256;
 
-/// How many pairs ahead phase 1 prefetches a partner's kinematics.
+/// How many pairs ahead phase 1 prefetches a partner's centre and kinematics.
 const PREFETCH_AHEAD: usize = 12;
 
 /// Asks for the cache lines of `v` (a hint; no effect on results).
