@@ -469,23 +469,52 @@ fn touching_pairs(
     cross: &mut Vec<CrossEntry>,
     inp: &ForceInput,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") && std::env::var_os("LD_NO512").is_none()
-        {
-            // SAFETY: the processor supports AVX-512F.
-            return unsafe {
-                touching_pairs_avx512(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
-            };
-        }
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor supports AVX2.
-            return unsafe {
-                touching_pairs_avx2(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
-            };
+    match kernel() {
+        // SAFETY: `kernel` chose it because the processor supports AVX-512F.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => unsafe {
+            touching_pairs_avx512(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+        },
+        // SAFETY: `kernel` chose it because the processor supports AVX2.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 => unsafe {
+            touching_pairs_avx2(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+        },
+        Kernel::Portable => {
+            touching_pairs_lanes::<2>(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
         }
     }
-    touching_pairs_lanes::<2>(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+}
+
+/// Which compiled variant of the contact law runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kernel {
+    #[cfg(target_arch = "x86_64")]
+    Avx512,
+    #[cfg(target_arch = "x86_64")]
+    Avx2,
+    Portable,
+}
+
+/// The widest variant the processor runs, chosen once (it is asked for every run of pairs, and
+/// reading the environment takes a lock). `LUNAR_DUST_NO_AVX512` set in the environment skips
+/// the AVX-512 one, to compare the two on one machine; the results are the same bit for bit.
+fn kernel() -> Kernel {
+    static CHOICE: std::sync::OnceLock<Kernel> = std::sync::OnceLock::new();
+    *CHOICE.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::env::var_os("LUNAR_DUST_NO_AVX512").is_none()
+            {
+                return Kernel::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                return Kernel::Avx2;
+            }
+        }
+        Kernel::Portable
+    })
 }
 
 /// Evaluates every listed sphere pair and sphere–wall pair into `sums`.

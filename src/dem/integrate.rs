@@ -12,16 +12,25 @@ use nalgebra::{Quaternion, UnitQuaternion};
 
 use super::Vec3;
 
-/// `(cos(θ/2), sin(θ/2))`, with a series for small angles (the common case: ω·dt ≪ 1) that is
-/// exact to double precision below 1e-2 rad.
+/// Half-angles below which [`series_cos_sin`] is used.
+const SERIES_HALF_ANGLE: f64 = 5e-3;
+
+/// `(cos h, sin h)` by their series, for `|h| <` [`SERIES_HALF_ANGLE`]: the first omitted
+/// terms, h⁶/720 and h⁷/5040, are below a fifth of an ulp there.
+#[inline(always)]
+fn series_cos_sin(h: f64) -> (f64, f64) {
+    let h2 = h * h;
+    let c = 1.0 - h2 * (0.5 - h2 * (1.0 / 24.0));
+    let s = h * (1.0 - h2 * (1.0 / 6.0 - h2 * (1.0 / 120.0)));
+    (c, s)
+}
+
+/// `(cos(θ/2), sin(θ/2))`, with a series for small angles (the common case: ω·dt ≪ 1).
 #[inline(always)]
 fn half_angle_cos_sin(theta: f64) -> (f64, f64) {
     let h = 0.5 * theta;
-    if h.abs() < 5e-3 {
-        let h2 = h * h;
-        let c = 1.0 - h2 * (0.5 - h2 * (1.0 / 24.0 - h2 * (1.0 / 720.0)));
-        let s = h * (1.0 - h2 * (1.0 / 6.0 - h2 * (1.0 / 120.0 - h2 * (1.0 / 5040.0))));
-        (c, s)
+    if h.abs() < SERIES_HALF_ANGLE {
+        series_cos_sin(h)
     } else {
         (h.cos(), h.sin())
     }
@@ -58,30 +67,71 @@ pub fn free_rotation(
     inv_inertia: &Vec3,
     h: f64,
 ) -> UnitQuaternion<f64> {
-    let (mut w, u) = parts(q);
-    let mut u = u;
-    // π = q⁻¹·L: rotate by the conjugate.
-    let mut pi = rotate(w, [-u[0], -u[1], -u[2]], [l.x, l.y, l.z]);
+    let mut q = [*q];
+    free_rotation_lanes(&mut q, &[*l], &[*inv_inertia], h);
+    q[0]
+}
+
+/// [`free_rotation`] of `N` bodies at once. Each lane does exactly the arithmetic of one body
+/// alone (the results are the same bit for bit); side by side, the lanes' independent chains
+/// fill the pipeline that one body's five dependent sub-rotations leave mostly idle.
+#[inline]
+pub fn free_rotation_lanes<const N: usize>(
+    q: &mut [UnitQuaternion<f64>; N],
+    l: &[Vec3; N],
+    inv_inertia: &[Vec3; N],
+    h: f64,
+) {
+    let mut w = [0.0; N];
+    let mut u = [[0.0; 3]; N];
+    let mut pi = [[0.0; 3]; N];
+    for k in 0..N {
+        (w[k], u[k]) = parts(&q[k]);
+        // π = q⁻¹·L: rotate by the conjugate.
+        pi[k] = rotate(
+            w[k],
+            [-u[k][0], -u[k][1], -u[k][2]],
+            [l[k].x, l[k].y, l[k].z],
+        );
+    }
     let half = 0.5 * h;
     for (axis, frac) in [(0usize, half), (1, half), (2, h), (1, half), (0, half)] {
-        let theta = pi[axis] * inv_inertia[axis] * frac;
-        let (c, s) = half_angle_cos_sin(theta);
-        // q ← q ⊗ (c, s·e_axis): w' = w·c − s·u_a, u' = c·u + s·w·e_a + s·(u × e_a).
-        let (j, k) = ((axis + 1) % 3, (axis + 2) % 3);
-        let (ua, uj, uk) = (u[axis], u[j], u[k]);
-        let w_new = w * c - s * ua;
-        u[axis] = c * ua + s * w;
-        u[j] = c * uj + s * uk;
-        u[k] = c * uk - s * uj;
-        w = w_new;
-        // π' = R(−θ)·π about `axis`.
-        let (cos_t, sin_t) = (c * c - s * s, 2.0 * s * c);
-        let (pj, pk) = (pi[j], pi[k]);
-        pi[j] = cos_t * pj + sin_t * pk;
-        pi[k] = -sin_t * pj + cos_t * pk;
+        let mut cs = [(0.0, 0.0); N];
+        let mut all_small = true;
+        for k in 0..N {
+            let theta = pi[k][axis] * inv_inertia[k][axis] * frac;
+            cs[k].0 = 0.5 * theta;
+            all_small &= cs[k].0.abs() < SERIES_HALF_ANGLE;
+        }
+        for c in &mut cs {
+            *c = if all_small {
+                series_cos_sin(c.0)
+            } else {
+                half_angle_cos_sin(2.0 * c.0)
+            };
+        }
+        let (j, m) = ((axis + 1) % 3, (axis + 2) % 3);
+        for k in 0..N {
+            let (c, s) = cs[k];
+            // q ← q ⊗ (c, s·e_axis): w' = w·c − s·u_a, u' = c·u + s·w·e_a + s·(u × e_a).
+            let (ua, uj, um) = (u[k][axis], u[k][j], u[k][m]);
+            let w_new = w[k] * c - s * ua;
+            u[k][axis] = c * ua + s * w[k];
+            u[k][j] = c * uj + s * um;
+            u[k][m] = c * um - s * uj;
+            w[k] = w_new;
+            // π' = R(−θ)·π about `axis`.
+            let (cos_t, sin_t) = (c * c - s * s, 2.0 * s * c);
+            let (pj, pm) = (pi[k][j], pi[k][m]);
+            pi[k][j] = cos_t * pj + sin_t * pm;
+            pi[k][m] = -sin_t * pj + cos_t * pm;
+        }
     }
-    let n = 1.0 / (w * w + u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
-    UnitQuaternion::new_unchecked(Quaternion::new(w * n, u[0] * n, u[1] * n, u[2] * n))
+    for k in 0..N {
+        let (w, u) = (w[k], u[k]);
+        let n = 1.0 / (w * w + u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+        q[k] = UnitQuaternion::new_unchecked(Quaternion::new(w * n, u[0] * n, u[1] * n, u[2] * n));
+    }
 }
 
 /// World-frame angular velocity `ω = R·I⁻¹·Rᵀ·L`.
@@ -96,6 +146,15 @@ pub fn angular_velocity(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3) -
     ];
     let r = rotate(w, u, wb);
     Vec3::new(r[0], r[1], r[2])
+}
+
+/// `|ω|²`, read in the body frame where `ω = I⁻¹·π` (one rotation where [`angular_velocity`]
+/// needs two): what a sleep test needs.
+#[inline(always)]
+pub fn angular_speed_squared(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3) -> f64 {
+    let (w, u) = parts(q);
+    let pi = rotate(w, [-u[0], -u[1], -u[2]], [l.x, l.y, l.z]);
+    (0..3).map(|a| (pi[a] * inv_inertia[a]).powi(2)).sum()
 }
 
 /// Orientation after turning at a prescribed world angular velocity `omega` for `h` seconds.
@@ -115,4 +174,64 @@ pub fn prescribed_rotation(q: &UnitQuaternion<f64>, omega: &Vec3, h: f64) -> Uni
 pub fn rotational_energy(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3) -> f64 {
     let pi = q.inverse_transform_vector(l);
     0.5 * pi.component_mul(&pi).dot(inv_inertia)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Side by side, each lane turns exactly as the body would alone, also when one lane turns
+    /// fast enough to leave the series.
+    #[test]
+    fn lanes_turn_as_each_body_alone() {
+        let q = [
+            UnitQuaternion::from_euler_angles(0.3, -1.2, 2.0),
+            UnitQuaternion::from_euler_angles(-2.9, 0.4, 0.1),
+            UnitQuaternion::identity(),
+            UnitQuaternion::from_euler_angles(1.0, 1.0, -0.5),
+        ];
+        let inv = [
+            Vec3::new(1e7, 2e7, 3.5e7),
+            Vec3::new(4e6, 4e6, 9e6),
+            Vec3::new(1.0, 1.0, 1.0),
+            Vec3::new(2e8, 1e8, 5e7),
+        ];
+        let slow = [
+            Vec3::new(1e-6, -2e-6, 3e-7),
+            Vec3::new(-5e-6, 1e-6, 2e-6),
+            Vec3::zeros(),
+            Vec3::new(1e-7, 1e-7, -3e-7),
+        ];
+        let mut fast = slow;
+        fast[1] *= 1e4;
+        let h = 7.8e-6;
+        for l in [slow, fast] {
+            let mut lanes = q;
+            free_rotation_lanes(&mut lanes, &l, &inv, h);
+            for k in 0..4 {
+                let alone = free_rotation(&q[k], &l[k], &inv[k], h);
+                assert_eq!(lanes[k].quaternion(), alone.quaternion(), "lane {k}");
+            }
+        }
+        // The fast lane did leave the series: its half-angle is above the threshold.
+        let pi = q[1].inverse_transform_vector(&fast[1]);
+        let biggest = (0..3)
+            .map(|a| (0.5 * pi[a] * inv[1][a] * h).abs())
+            .fold(0.0, f64::max);
+        assert!(biggest > SERIES_HALF_ANGLE, "{biggest}");
+    }
+
+    /// The truncated series agrees with the library's cos and sin to within an ulp.
+    #[test]
+    fn series_matches_cos_sin() {
+        for k in 0..=1000 {
+            let h = SERIES_HALF_ANGLE * (k as f64 / 1000.0) * if k % 2 == 0 { 1.0 } else { -1.0 };
+            let (c, s) = series_cos_sin(h);
+            assert!((c - h.cos()).abs() <= f64::EPSILON, "cos at {h}");
+            assert!(
+                (s - h.sin()).abs() <= f64::EPSILON * h.abs().max(f64::MIN_POSITIVE),
+                "sin at {h}"
+            );
+        }
+    }
 }

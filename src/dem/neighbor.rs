@@ -233,11 +233,12 @@ impl ContactLists {
     /// skin (computed only when `extra_reach_m > 0`), and how many spheres are within the skin
     /// (owned by `i` or not).
     ///
-    /// A sphere *lists* if it is awake or lies within the halo of an awake one. Ownership: a
-    /// pair of two listing spheres belongs to the finer sphere's level, then to the lower
-    /// index; a pair of a listing and a non-listing sphere belongs to the listing one; two
-    /// non-listing (sleeping) spheres have no pair. Listing the sleepers next to awake ones
-    /// means that when one of them wakes, its pairs are there already: no rebuild is needed.
+    /// A sphere *lists* if it is awake or lies within the halo of an awake one. A pair is
+    /// listed if at least one of its spheres lists (two non-listing sleepers have no pair), and
+    /// belongs to the finer sphere's level, then to the lower index, so a sphere searches only
+    /// its own and coarser levels: a few cells each, where a coarse sphere searching the grid
+    /// of fine ones visits hundreds. Listing the sleepers next to awake ones means that when
+    /// one of them wakes, its pairs are there already: no rebuild is needed.
     #[inline]
     fn for_each_candidate<F: FnMut(u32)>(
         i: usize,
@@ -249,18 +250,16 @@ impl ContactLists {
     ) -> (f64, u32) {
         let mut nearest = f64::INFINITY;
         let mut near = 0u32;
-        if listing[i] == 0 {
-            return (nearest, near);
-        }
+        let lists = listing[i] != 0;
         let xi = inp.kin[i].pos;
         let ri = inp.kin[i].radius;
         let li = levels.level[i] as usize;
         let bi = inp.body[i];
         let gi = inp.collision_group[i];
         let want_gap = extra_reach_m > 0.0;
-        // Finer levels own their pairs with this sphere unless they do not list (sleepers), or
-        // unless the clearance search needs to see them.
-        let first = if inp.any_asleep || want_gap { 0 } else { li };
+        // Finer levels own their pairs with this sphere: only the clearance search, which
+        // needs every neighbour, looks at them.
+        let first = if want_gap { 0 } else { li };
         for lb in first..levels.grids.len() {
             let finer = lb < li;
             let reach = ri + levels.max_radius_m[lb] + inp.skin_m + extra_reach_m;
@@ -271,11 +270,10 @@ impl ContactLists {
                 if ju == i || inp.body[ju] == bi || (gi != 0 && inp.collision_group[ju] == gi) {
                     return;
                 }
-                let other_lists = listing[ju] != 0;
-                if finer && other_lists && !want_gap {
+                if !lists && listing[ju] == 0 {
                     return;
                 }
-                let mine = !other_lists || (!finer && (lb > li || ju > i));
+                let mine = !finer && (lb > li || ju > i);
                 let rs = ri + inp.kin[ju].radius;
                 let d2 = (xi - inp.kin[ju].pos).norm_squared();
                 let cut = rs + inp.skin_m;
@@ -292,30 +290,30 @@ impl ContactLists {
         (nearest, near)
     }
 
-    /// The listed history of pair (i, j) in `old` lists, looked up under either sphere.
+    /// The history of old pair `k`, seen from its owner (or from its partner, `flip`): ξ and
+    /// whether it is touching or has a history.
     #[inline]
-    fn old_history(start: &[u32], pairs: &PairArrays, i: usize, j: u32) -> Option<(Vec3, bool)> {
-        let find = |o: usize, p: u32| {
-            let seg = &pairs.partner[start[o] as usize..start[o + 1] as usize];
-            seg.binary_search(&p).ok().map(|k| start[o] as usize + k)
-        };
-        if i + 1 < start.len() {
-            if let Some(k) = find(i, j) {
-                return Some((
-                    pairs.xi[k],
-                    pairs.touching[k] != 0 || pairs.xi[k] != Vec3::zeros(),
-                ));
-            }
+    fn old_entry(pairs: &PairArrays, k: usize, flip: bool) -> (Vec3, bool) {
+        let xi = if flip { -pairs.xi[k] } else { pairs.xi[k] };
+        (xi, pairs.touching[k] != 0 || pairs.xi[k] != Vec3::zeros())
+    }
+
+    /// The listed history of pair (i, j) in `old` lists stored under `j` (a pair whose owner
+    /// changed: lists from an older checkpoint).
+    #[inline]
+    fn old_history_flipped(
+        start: &[u32],
+        pairs: &PairArrays,
+        i: usize,
+        j: u32,
+    ) -> Option<(Vec3, bool)> {
+        let j = j as usize;
+        if j + 1 >= start.len() {
+            return None;
         }
-        if (j as usize) + 1 < start.len() {
-            if let Some(k) = find(j as usize, i as u32) {
-                return Some((
-                    -pairs.xi[k],
-                    pairs.touching[k] != 0 || pairs.xi[k] != Vec3::zeros(),
-                ));
-            }
-        }
-        None
+        let seg = &pairs.partner[start[j] as usize..start[j + 1] as usize];
+        let k = seg.binary_search(&(i as u32)).ok()?;
+        Some(Self::old_entry(pairs, start[j] as usize + k, true))
     }
 
     /// Rebuilds every list from current positions, carrying the history over.
@@ -340,24 +338,29 @@ impl ContactLists {
             self.listing_flags.clear();
             self.listing_flags.resize_with(n, || AtomicU8::new(0));
             let flags = &self.listing_flags;
+            // Each sphere looks at coarser levels only, an awake one at its own level too (every
+            // awake-sleeper pair is still seen, from its finer or its awake side), and marks
+            // the sleeper of each such pair.
             for_each_index(n, |i| {
-                if inp.asleep[i] != 0 {
-                    return;
+                let awake = inp.asleep[i] == 0;
+                if awake {
+                    flags[i].store(1, Relaxed);
                 }
-                flags[i].store(1, Relaxed);
                 let xi = inp.kin[i].pos;
                 let ri = inp.kin[i].radius;
                 let halo = inp.halo_m.max(inp.skin_m);
-                for lb in 0..levels.grids.len() {
+                let li = levels.level[i] as usize;
+                for lb in li + usize::from(!awake)..levels.grids.len() {
                     let reach = ri + levels.max_radius_m[lb] + halo;
                     let (lo, hi) = (xi - Vec3::repeat(reach), xi + Vec3::repeat(reach));
                     levels.grids[lb].for_each_in_box(&lo, &hi, |j| {
                         let ju = j as usize;
-                        if inp.asleep[ju] != 0 {
-                            let cut = ri + inp.kin[ju].radius + halo;
-                            if (xi - inp.kin[ju].pos).norm_squared() < cut * cut {
-                                flags[ju].store(1, Relaxed);
-                            }
+                        if (inp.asleep[ju] == 0) == awake {
+                            return;
+                        }
+                        let cut = ri + inp.kin[ju].radius + halo;
+                        if (xi - inp.kin[ju].pos).norm_squared() < cut * cut {
+                            flags[if awake { ju } else { i }].store(1, Relaxed);
                         }
                     });
                 }
@@ -381,12 +384,15 @@ impl ContactLists {
             let run = |(c, buf): (usize, &mut Vec<u32>)| {
                 buf.clear();
                 for i in c * BUILD_CHUNK..((c + 1) * BUILD_CHUNK).min(n) {
-                    if listing[i] == 0 {
-                        continue;
-                    }
                     let before = buf.len();
                     let (_, near) =
                         Self::for_each_candidate(i, inp, levels, listing, 0.0, |j| buf.push(j));
+                    if listing[i] == 0 {
+                        // A sleeper far from anything awake: it does not move, so it needs no
+                        // clearance and no wall list; it owns its pairs with listing spheres.
+                        unsafe { *counts.get(i) = (buf.len() - before) as u32 };
+                        continue;
+                    }
                     let mut gap = inp.skin_m;
                     let wall_gap = inp
                         .walls
@@ -396,9 +402,15 @@ impl ContactLists {
                     if near == 0 && wall_gap >= inp.skin_m && inp.isolated_search_m > inp.skin_m {
                         // Nothing near: look further, so that a grain in free flight can fly a
                         // long way between rebuilds.
+                        // (The first search saw only this level and coarser ones: a finer
+                        // sphere within the skin shows up here, and then the grain is not
+                        // isolated after all.)
                         let extra = inp.isolated_search_m - inp.skin_m;
-                        gap = Self::for_each_candidate(i, inp, levels, listing, extra, |_| {}).0;
-                        gap = gap.min(inp.isolated_search_m);
+                        let (nearest, near_any) =
+                            Self::for_each_candidate(i, inp, levels, listing, extra, |_| {});
+                        if near_any == 0 {
+                            gap = nearest.min(inp.isolated_search_m);
+                        }
                     }
                     // SAFETY: index i belongs to chunk c only.
                     unsafe {
@@ -460,8 +472,24 @@ impl ContactLists {
                         unsafe { (partner.slice(s..e), xi.slice(s..e), touching.slice(s..e)) };
                     unsafe { owner.slice(s..e) }.fill(i as u32);
                     seg.sort_unstable();
+                    // A pair keeps its owner (the finer sphere, then the lower index): its old
+                    // entry is found by walking i's old segment, sorted too, alongside.
+                    let (o0, o1) = if i + 1 < old_start.len() {
+                        (old_start[i] as usize, old_start[i + 1] as usize)
+                    } else {
+                        (0, 0)
+                    };
+                    let mut o = o0;
                     for (k, &j) in seg.iter().enumerate() {
-                        if let Some((x, t)) = Self::old_history(old_start, old, i, j) {
+                        while o < o1 && old.partner[o] < j {
+                            o += 1;
+                        }
+                        let carried = if o < o1 && old.partner[o] == j {
+                            Some(Self::old_entry(old, o, false))
+                        } else {
+                            Self::old_history_flipped(old_start, old, i, j)
+                        };
+                        if let Some((x, t)) = carried {
                             seg_xi[k] = x;
                             // A carried history marks the pair as touching: the next force pass
                             // clears both if it is not.

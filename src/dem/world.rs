@@ -29,7 +29,10 @@ use super::bond::{BondParams, Bonds, bond_pass};
 use super::contact::NormalDashpot;
 use super::error::{DemError, DemResult, require_finite, require_finite_vec, require_positive};
 use super::forces::{ForceInput, SphereSums, contact_pass};
-use super::integrate::{angular_velocity, free_rotation, prescribed_rotation, rotational_energy};
+use super::integrate::{
+    angular_speed_squared, angular_velocity, free_rotation_lanes, prescribed_rotation,
+    rotational_energy,
+};
 use super::material::{Material, MaterialId, MaterialTable};
 use super::neighbor::{BuildInput, ContactLists, LevelSet};
 use super::parallel::{SharedMut, fixed_chunk_sum};
@@ -38,6 +41,11 @@ use super::timestep::{
     BodyInertia, DEFAULT_DESIGN_CONTACTS, DEFAULT_SAFETY, Partner, StepEstimate, StepEstimator,
 };
 use super::wall::Wall;
+
+/// Free clumps turned side by side in one call of [`free_rotation_lanes`].
+const TURN_LANES: usize = 4;
+/// Bodies of a block stepped before their clumps turn (a fixed-size buffer of those waiting).
+const TURN_BATCH: usize = 64;
 
 /// How the time step is chosen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -976,7 +984,48 @@ impl World {
         let inertia = &bd.inertia;
         let has_bonds = !self.bonds.is_empty();
         let (bond_f, bond_t) = (&self.bond_force, &self.bond_torque);
-        let body_step = |b: usize| -> f64 {
+        // Sphere kinematics of body `b` from its state; returns how far past the rebuild
+        // trigger its worst sphere is.
+        let place_spheres = |b: usize| -> f64 {
+            let range = sstart[b] as usize..sstart[b + 1] as usize;
+            // SAFETY: body b and its sphere range are touched by task b only.
+            unsafe {
+                let (x, v, q) = (com.get(b), vel.get(b), orient.get(b));
+                let w = *omega.get(b);
+                let mut excess = f64::NEG_INFINITY;
+                if single[b] {
+                    let s = range.start;
+                    let k = kin.get(s);
+                    k.pos = *x;
+                    k.vel = *v;
+                    k.omega = w;
+                    if have_build {
+                        excess = (*x - pos_at_build[s]).norm() - 0.5 * clearance[s];
+                    }
+                } else {
+                    let rot = q.to_rotation_matrix();
+                    for s in range {
+                        let arm = rot * offset[s];
+                        let k = kin.get(s);
+                        k.pos = *x + arm;
+                        k.vel = *v + w.cross(&arm);
+                        k.omega = w;
+                        if have_build {
+                            excess =
+                                excess.max((k.pos - pos_at_build[s]).norm() - 0.5 * clearance[s]);
+                        }
+                    }
+                }
+                if excess.is_nan() {
+                    f64::INFINITY
+                } else {
+                    excess
+                }
+            }
+        };
+        // A step of body `b`. In a drift a free clump's turn is left to the caller (None), so
+        // that several turn side by side, see [`free_rotation_lanes`].
+        let body_step = |b: usize| -> Option<f64> {
             let range = sstart[b] as usize..sstart[b + 1] as usize;
             let free = motion[b] == Motion::Free;
             // SAFETY: body b and its sphere range are touched by task b only.
@@ -1014,7 +1063,7 @@ impl World {
                         *vel.get(b) = k.vel;
                         *omega.get(b) = k.omega;
                         *ang_mom.get(b) = k.omega * inertia[b].x;
-                        return 0.0;
+                        return Some(0.0);
                     }
                     k.vel += f * a_h;
                     k.pos += k.vel * dt;
@@ -1024,11 +1073,11 @@ impl World {
                     } else {
                         f64::NEG_INFINITY
                     };
-                    return if excess.is_nan() {
+                    return Some(if excess.is_nan() {
                         f64::INFINITY
                     } else {
                         excess
-                    };
+                    });
                 }
                 let x = com.get(b);
                 let v = vel.get(b);
@@ -1068,28 +1117,25 @@ impl World {
                         bad.store(true, Ordering::Relaxed);
                     }
                     if sleep.enabled {
-                        let w = angular_velocity(q, l, &inv_inertia[b]);
+                        let w2 = angular_speed_squared(q, l, &inv_inertia[b]);
                         let slow = v.norm_squared() < sleep.sleep_speed_mps.powi(2)
-                            && w.norm_squared() * bounding[b].powi(2)
-                                < sleep.sleep_speed_mps.powi(2);
+                            && w2 * bounding[b].powi(2) < sleep.sleep_speed_mps.powi(2);
                         let r = rest_s.get(b);
                         *r = if slow { *r + dt } else { 0.0 };
                     }
                 }
                 if !pass.drift {
-                    return f64::NEG_INFINITY;
+                    return Some(f64::NEG_INFINITY);
                 }
                 match motion[b] {
                     Motion::Free => {
                         *v += *force.get(b) * (inv_mass[b] * half_dt);
                         *x += *v * dt;
                         *l += *torque.get(b) * half_dt;
-                        if single[b] {
-                            *omega.get(b) = *l * inv_inertia[b].x;
-                        } else {
-                            *q = free_rotation(q, l, &inv_inertia[b], dt);
-                            *omega.get(b) = angular_velocity(q, l, &inv_inertia[b]);
+                        if !single[b] {
+                            return None;
                         }
+                        *omega.get(b) = *l * inv_inertia[b].x;
                     }
                     Motion::Prescribed => {
                         *x += *v * dt;
@@ -1098,36 +1144,7 @@ impl World {
                         }
                     }
                 }
-                let w = *omega.get(b);
-                let mut excess = f64::NEG_INFINITY;
-                if single[b] {
-                    let s = range.start;
-                    let k = kin.get(s);
-                    k.pos = *x;
-                    k.vel = *v;
-                    k.omega = w;
-                    if have_build {
-                        excess = (*x - pos_at_build[s]).norm() - 0.5 * clearance[s];
-                    }
-                } else {
-                    let rot = q.to_rotation_matrix();
-                    for s in range {
-                        let arm = rot * offset[s];
-                        let k = kin.get(s);
-                        k.pos = *x + arm;
-                        k.vel = *v + w.cross(&arm);
-                        k.omega = w;
-                        if have_build {
-                            excess =
-                                excess.max((k.pos - pos_at_build[s]).norm() - 0.5 * clearance[s]);
-                        }
-                    }
-                }
-                if excess.is_nan() {
-                    f64::INFINITY
-                } else {
-                    excess
-                }
+                Some(place_spheres(b))
             }
         };
         let block_task = |blk: usize| -> f64 {
@@ -1140,10 +1157,53 @@ impl World {
                 // SAFETY: block blk alone touches the sums of its spheres.
                 unsafe { cross.apply(blk, sum_f.slice(r.clone()), sum_t.slice(r)) };
             }
-            bodies
-                .iter()
-                .map(|&b| body_step(b as usize))
-                .fold(f64::NEG_INFINITY, f64::max)
+            if !pass.drift {
+                return bodies
+                    .iter()
+                    .filter_map(|&b| body_step(b as usize))
+                    .fold(f64::NEG_INFINITY, f64::max);
+            }
+            // Free clumps turn TURN_LANES at a time, in batches of a fixed size (no allocation).
+            let mut worst = f64::NEG_INFINITY;
+            for batch in bodies.chunks(TURN_BATCH) {
+                let mut turning = [0u32; TURN_BATCH];
+                let mut n = 0;
+                for &b in batch {
+                    match body_step(b as usize) {
+                        Some(e) => worst = worst.max(e),
+                        None => {
+                            turning[n] = b;
+                            n += 1;
+                        }
+                    }
+                }
+                let turn = |group: &[u32]| {
+                    let mut qs = [UnitQuaternion::identity(); TURN_LANES];
+                    let mut ls = [Vec3::zeros(); TURN_LANES];
+                    let mut invs = [Vec3::repeat(1.0); TURN_LANES];
+                    // SAFETY: these bodies belong to this block, which only this task touches.
+                    unsafe {
+                        for (k, &b) in group.iter().enumerate() {
+                            let b = b as usize;
+                            (qs[k], ls[k], invs[k]) =
+                                (*orient.get(b), *ang_mom.get(b), inv_inertia[b]);
+                        }
+                        free_rotation_lanes(&mut qs, &ls, &invs, dt);
+                        for (k, &b) in group.iter().enumerate() {
+                            let b = b as usize;
+                            *orient.get(b) = qs[k];
+                            *omega.get(b) = angular_velocity(&qs[k], &ls[k], &inv_inertia[b]);
+                        }
+                    }
+                };
+                for group in turning[..n].chunks(TURN_LANES) {
+                    turn(group);
+                }
+                for &b in &turning[..n] {
+                    worst = worst.max(place_spheres(b as usize));
+                }
+            }
+            worst
         };
         let nblocks = cross.block_count();
         let excess = if nblocks <= 1 || awake.len() < 2 * super::parallel::MIN_TASK_LEN {
