@@ -390,6 +390,7 @@ impl ContactLists {
                     if listing[i] == 0 {
                         // A sleeper far from anything awake: it does not move, so it needs no
                         // clearance and no wall list; it owns its pairs with listing spheres.
+                        // SAFETY: index i belongs to chunk c only.
                         unsafe { *counts.get(i) = (buf.len() - before) as u32 };
                         continue;
                     }

@@ -44,8 +44,6 @@ use super::wall::Wall;
 
 /// Free clumps turned side by side in one call of [`free_rotation_lanes`].
 const TURN_LANES: usize = 4;
-/// Bodies of a block stepped before their clumps turn (a fixed-size buffer of those waiting).
-const TURN_BATCH: usize = 64;
 
 /// How the time step is chosen.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -1157,51 +1155,47 @@ impl World {
                 // SAFETY: block blk alone touches the sums of its spheres.
                 unsafe { cross.apply(blk, sum_f.slice(r.clone()), sum_t.slice(r)) };
             }
-            if !pass.drift {
-                return bodies
+            // Free clumps turn TURN_LANES at a time (a drift leaves their turn to this loop).
+            let turn = |group: &[u32]| -> f64 {
+                let mut qs = [UnitQuaternion::identity(); TURN_LANES];
+                let mut ls = [Vec3::zeros(); TURN_LANES];
+                let mut invs = [Vec3::repeat(1.0); TURN_LANES];
+                // SAFETY: these bodies belong to this block, which only this task touches.
+                unsafe {
+                    for (k, &b) in group.iter().enumerate() {
+                        let b = b as usize;
+                        (qs[k], ls[k], invs[k]) = (*orient.get(b), *ang_mom.get(b), inv_inertia[b]);
+                    }
+                    free_rotation_lanes(&mut qs, &ls, &invs, dt);
+                    for (k, &b) in group.iter().enumerate() {
+                        let b = b as usize;
+                        *orient.get(b) = qs[k];
+                        *omega.get(b) = angular_velocity(&qs[k], &ls[k], &inv_inertia[b]);
+                    }
+                }
+                group
                     .iter()
-                    .filter_map(|&b| body_step(b as usize))
-                    .fold(f64::NEG_INFINITY, f64::max);
-            }
-            // Free clumps turn TURN_LANES at a time, in batches of a fixed size (no allocation).
+                    .map(|&b| place_spheres(b as usize))
+                    .fold(f64::NEG_INFINITY, f64::max)
+            };
             let mut worst = f64::NEG_INFINITY;
-            for batch in bodies.chunks(TURN_BATCH) {
-                let mut turning = [0u32; TURN_BATCH];
-                let mut n = 0;
-                for &b in batch {
-                    match body_step(b as usize) {
-                        Some(e) => worst = worst.max(e),
-                        None => {
-                            turning[n] = b;
-                            n += 1;
+            let mut turning = [0u32; TURN_LANES];
+            let mut n = 0;
+            for &b in bodies {
+                match body_step(b as usize) {
+                    Some(e) => worst = worst.max(e),
+                    None => {
+                        turning[n] = b;
+                        n += 1;
+                        if n == TURN_LANES {
+                            worst = worst.max(turn(&turning));
+                            n = 0;
                         }
                     }
                 }
-                let turn = |group: &[u32]| {
-                    let mut qs = [UnitQuaternion::identity(); TURN_LANES];
-                    let mut ls = [Vec3::zeros(); TURN_LANES];
-                    let mut invs = [Vec3::repeat(1.0); TURN_LANES];
-                    // SAFETY: these bodies belong to this block, which only this task touches.
-                    unsafe {
-                        for (k, &b) in group.iter().enumerate() {
-                            let b = b as usize;
-                            (qs[k], ls[k], invs[k]) =
-                                (*orient.get(b), *ang_mom.get(b), inv_inertia[b]);
-                        }
-                        free_rotation_lanes(&mut qs, &ls, &invs, dt);
-                        for (k, &b) in group.iter().enumerate() {
-                            let b = b as usize;
-                            *orient.get(b) = qs[k];
-                            *omega.get(b) = angular_velocity(&qs[k], &ls[k], &inv_inertia[b]);
-                        }
-                    }
-                };
-                for group in turning[..n].chunks(TURN_LANES) {
-                    turn(group);
-                }
-                for &b in &turning[..n] {
-                    worst = worst.max(place_spheres(b as usize));
-                }
+            }
+            if n > 0 {
+                worst = worst.max(turn(&turning[..n]));
             }
             worst
         };
