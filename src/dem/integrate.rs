@@ -25,10 +25,10 @@ fn series_cos_sin(h: f64) -> (f64, f64) {
     (c, s)
 }
 
-/// `(cos(θ/2), sin(θ/2))`, with a series for small angles (the common case: ω·dt ≪ 1).
+/// `(cos h, sin h)` of a half-angle `h`, with the series for small ones (the common case:
+/// ω·dt ≪ 1).
 #[inline(always)]
-fn half_angle_cos_sin(theta: f64) -> (f64, f64) {
-    let h = 0.5 * theta;
+fn half_angle_cos_sin(h: f64) -> (f64, f64) {
     if h.abs() < SERIES_HALF_ANGLE {
         series_cos_sin(h)
     } else {
@@ -96,20 +96,19 @@ pub fn free_rotation_lanes<const N: usize>(
     }
     let half = 0.5 * h;
     for (axis, frac) in [(0usize, half), (1, half), (2, h), (1, half), (0, half)] {
-        let mut cs = [(0.0, 0.0); N];
-        let mut all_small = true;
+        // Half of each lane's turn θ = πa·t/Ia.
+        let mut half_turn = [0.0; N];
         for k in 0..N {
-            let theta = pi[k][axis] * inv_inertia[k][axis] * frac;
-            cs[k].0 = 0.5 * theta;
-            all_small &= cs[k].0.abs() < SERIES_HALF_ANGLE;
+            half_turn[k] = 0.5 * (pi[k][axis] * inv_inertia[k][axis] * frac);
         }
-        for c in &mut cs {
-            *c = if all_small {
-                series_cos_sin(c.0)
+        let all_small = half_turn.iter().all(|h| h.abs() < SERIES_HALF_ANGLE);
+        let cs = half_turn.map(|h| {
+            if all_small {
+                series_cos_sin(h)
             } else {
-                half_angle_cos_sin(2.0 * c.0)
-            };
-        }
+                half_angle_cos_sin(h)
+            }
+        });
         let (j, m) = ((axis + 1) % 3, (axis + 2) % 3);
         for k in 0..N {
             let (c, s) = cs[k];
@@ -164,7 +163,7 @@ pub fn prescribed_rotation(q: &UnitQuaternion<f64>, omega: &Vec3, h: f64) -> Uni
     if w == 0.0 {
         return *q;
     }
-    let (c, s) = half_angle_cos_sin(w * h);
+    let (c, s) = half_angle_cos_sin(0.5 * (w * h));
     let r = Quaternion::from_parts(c, omega * (s / w));
     UnitQuaternion::new_normalize(r * q.quaternion())
 }
