@@ -290,30 +290,13 @@ impl ContactLists {
         (nearest, near)
     }
 
-    /// The history of old pair `k`, seen from its owner (or from its partner, `flip`): ξ and
-    /// whether it is touching or has a history.
+    /// The history of old pair `k`: ξ and whether it is touching or has a history.
     #[inline]
-    fn old_entry(pairs: &PairArrays, k: usize, flip: bool) -> (Vec3, bool) {
-        let xi = if flip { -pairs.xi[k] } else { pairs.xi[k] };
-        (xi, pairs.touching[k] != 0 || pairs.xi[k] != Vec3::zeros())
-    }
-
-    /// The listed history of pair (i, j) in `old` lists stored under `j` (a pair whose owner
-    /// changed: lists from an older checkpoint).
-    #[inline]
-    fn old_history_flipped(
-        start: &[u32],
-        pairs: &PairArrays,
-        i: usize,
-        j: u32,
-    ) -> Option<(Vec3, bool)> {
-        let j = j as usize;
-        if j + 1 >= start.len() {
-            return None;
-        }
-        let seg = &pairs.partner[start[j] as usize..start[j + 1] as usize];
-        let k = seg.binary_search(&(i as u32)).ok()?;
-        Some(Self::old_entry(pairs, start[j] as usize + k, true))
+    fn old_entry(pairs: &PairArrays, k: usize) -> (Vec3, bool) {
+        (
+            pairs.xi[k],
+            pairs.touching[k] != 0 || pairs.xi[k] != Vec3::zeros(),
+        )
     }
 
     /// Rebuilds every list from current positions, carrying the history over.
@@ -474,7 +457,9 @@ impl ContactLists {
                     unsafe { owner.slice(s..e) }.fill(i as u32);
                     seg.sort_unstable();
                     // A pair keeps its owner (the finer sphere, then the lower index): its old
-                    // entry is found by walking i's old segment, sorted too, alongside.
+                    // entry is found by walking i's old segment, sorted too, alongside. (The
+                    // levels, and so the owners, change only where the history is re-installed
+                    // under the new owners: `install_history`.)
                     let (o0, o1) = if i + 1 < old_start.len() {
                         (old_start[i] as usize, old_start[i + 1] as usize)
                     } else {
@@ -485,11 +470,8 @@ impl ContactLists {
                         while o < o1 && old.partner[o] < j {
                             o += 1;
                         }
-                        let carried = if o < o1 && old.partner[o] == j {
-                            Some(Self::old_entry(old, o, false))
-                        } else {
-                            Self::old_history_flipped(old_start, old, i, j)
-                        };
+                        let carried =
+                            (o < o1 && old.partner[o] == j).then(|| Self::old_entry(old, o));
                         if let Some((x, t)) = carried {
                             seg_xi[k] = x;
                             // A carried history marks the pair as touching: the next force pass

@@ -351,14 +351,18 @@ fn bottom_z(world: &World) -> f64 {
 }
 
 /// Root-mean-square speed of the free bodies (mass-weighted), m/s.
-fn rms_speed(world: &World) -> f64 {
+fn rms_speed(world: &World, free_mass_kg: f64) -> f64 {
     let (t, _) = world.kinetic_energy();
+    (2.0 * t / free_mass_kg.max(f64::MIN_POSITIVE)).sqrt()
+}
+
+/// Total mass of the free bodies, kg (the denominator of [`rms_speed`]).
+fn free_mass_kg(world: &World) -> f64 {
     let b = world.bodies();
-    let mass: f64 = (0..b.len())
+    (0..b.len())
         .filter(|&i| b.motion[i] == Motion::Free)
         .map(|i| b.mass[i])
-        .sum();
-    (2.0 * t / mass.max(f64::MIN_POSITIVE)).sqrt()
+        .sum()
 }
 
 /// The rms speed below which a phase counts as at rest, m/s.
@@ -801,6 +805,7 @@ pub fn run(
     let tol = cfg.preparation.stress_tolerance;
     let mut steps = 0u64;
     let mut calm = 0u32;
+    let free_mass = free_mass_kg(&world);
     loop {
         world.run(every)?;
         steps += every;
@@ -812,7 +817,7 @@ pub fn run(
         membrane.set_ring_velocity(&mut world, last, v)?;
         let settled = e.abs() < tol
             && ((m.membrane_pa - sigma2) / sigma2).abs() < tol
-            && rms_speed(&world) < rest_speed(cfg);
+            && rms_speed(&world, free_mass) < rest_speed(cfg);
         calm = if settled { calm + 1 } else { 0 };
         if steps % (50 * every) < every {
             tracing::debug!(
@@ -820,7 +825,7 @@ pub fn run(
                 steps as f64 * dt,
                 m.sigma1_pa / 1e3,
                 m.membrane_pa / 1e3,
-                rms_speed(&world)
+                rms_speed(&world, free_mass)
             );
             progress(TriaxialProgress::Consolidating {
                 sigma1_kpa: m.sigma1_pa / 1e3,
