@@ -58,6 +58,13 @@ fn parts(q: &UnitQuaternion<f64>) -> (f64, [f64; 3]) {
     (q.w, [q.i, q.j, q.k])
 }
 
+/// The angular momentum in the body frame, `π = q⁻¹·L` (rotation by the conjugate of the
+/// orientation `(w, u)`).
+#[inline(always)]
+fn body_momentum(w: f64, u: [f64; 3], l: &Vec3) -> [f64; 3] {
+    rotate(w, [-u[0], -u[1], -u[2]], [l.x, l.y, l.z])
+}
+
 /// Advances the orientation of a free body over `h` seconds with its world angular momentum
 /// `l` fixed. `inv_inertia` holds the reciprocal principal moments.
 #[inline]
@@ -87,12 +94,7 @@ pub fn free_rotation_lanes<const N: usize>(
     let mut pi = [[0.0; 3]; N];
     for k in 0..N {
         (w[k], u[k]) = parts(&q[k]);
-        // π = q⁻¹·L: rotate by the conjugate.
-        pi[k] = rotate(
-            w[k],
-            [-u[k][0], -u[k][1], -u[k][2]],
-            [l[k].x, l[k].y, l[k].z],
-        );
+        pi[k] = body_momentum(w[k], u[k], &l[k]);
     }
     let half = 0.5 * h;
     for (axis, frac) in [(0usize, half), (1, half), (2, h), (1, half), (0, half)] {
@@ -137,7 +139,7 @@ pub fn free_rotation_lanes<const N: usize>(
 #[inline(always)]
 pub fn angular_velocity(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3) -> Vec3 {
     let (w, u) = parts(q);
-    let pi = rotate(w, [-u[0], -u[1], -u[2]], [l.x, l.y, l.z]);
+    let pi = body_momentum(w, u, l);
     let wb = [
         pi[0] * inv_inertia[0],
         pi[1] * inv_inertia[1],
@@ -152,7 +154,7 @@ pub fn angular_velocity(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3) -
 #[inline(always)]
 pub fn angular_speed_squared(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3) -> f64 {
     let (w, u) = parts(q);
-    let pi = rotate(w, [-u[0], -u[1], -u[2]], [l.x, l.y, l.z]);
+    let pi = body_momentum(w, u, l);
     (0..3).map(|a| (pi[a] * inv_inertia[a]).powi(2)).sum()
 }
 
