@@ -64,7 +64,7 @@ pub struct LawParams<T> {
 /// `n`: unit normal towards this body; `overlap` > 0; `v`: contact-point velocity of this body
 /// minus the other's; `xi`: stored tangential displacement; `dt`: history increment per unit
 /// slip velocity (the step). No data-dependent branches: stick and slip, zero and non-zero
-/// history are blended per lane.
+/// history are blended per lane (the slip scaling is skipped when no lane slips: same result).
 #[inline(always)]
 pub fn spring_dashpot<T: Real>(
     n: V3<T>,
@@ -94,6 +94,11 @@ pub fn spring_dashpot<T: Real>(
     // Coulomb: scale the force to μ·Fn if it exceeds it, and let the spring alone carry it
     // (ξ = −Fs/ks).
     let slipping = ft2.gt(limit * limit);
+    if !T::any(slipping) {
+        // All stick (the common case in a bed at rest): the blend below would give exactly
+        // this, without its square root and division.
+        return (n.scale(fn_mag) + ft_trial, u);
+    }
     let scale = T::select(slipping, limit / ft2.sqrt(), T::splat(1.0));
     let ft = ft_trial.scale(scale);
     let xi_new = V3::select(slipping, ft.scale(T::splat(-1.0) / p.ks), u);

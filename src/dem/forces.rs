@@ -69,6 +69,8 @@ pub struct ForceInput<'a> {
     pub law: NormalDashpot,
     /// 1 per sphere of a sleeping body.
     pub asleep: &'a [u8],
+    /// Whether any sphere sleeps (else phase 1 runs its plain loop).
+    pub any_asleep: bool,
     /// Start of each block's bodies in the awake list (a block without awake bodies, pairs or
     /// wall contacts is skipped).
     pub awake_block: &'a [u32],
@@ -152,8 +154,14 @@ pub struct SphereSums {
     pub block_body_start: Vec<u32>,
     /// Every sphere's centre and radius `[x, y, z, r]`, copied from the kinematics at the
     /// start of a pass: phase 1 reads a third of the bytes it would read there.
-    centres: Vec<[f64; 4]>,
+    centres: Vec<Centre>,
 }
+
+/// A sphere's centre and radius `[x, y, z, r]` (m), on a 32-byte boundary so that one vector
+/// load reads it.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(32))]
+struct Centre([f64; 4]);
 
 impl SphereSums {
     /// Partner shares that crossed a block boundary in the last pass.
@@ -452,10 +460,11 @@ macro_rules! lanes_with_feature {
     };
 }
 lanes_with_feature!(touching_pairs_avx512, "avx512f", 8);
-lanes_with_feature!(touching_pairs_avx2, "avx2", 4);
+lanes_with_feature!(touching_pairs_avx2, "avx2", 8);
 
-/// Runs phase 2 with the widest vectors the processor has: 8 lanes with AVX-512, 4 with AVX2,
-/// else 2. The results are the same whichever runs: the lane arithmetic is identical.
+/// Runs phase 2 with the widest vectors the processor has: 8 lanes with AVX-512, 8 with AVX2
+/// (two registers per value: two groups' chains of square roots and divisions overlap; 3 %
+/// faster than 4 lanes on an AMD EPYC), else 2. The results are the same whichever runs: the lane arithmetic is identical.
 #[allow(clippy::too_many_arguments)]
 fn touching_pairs(
     touching: &[u32],
@@ -517,18 +526,185 @@ fn kernel() -> Kernel {
     })
 }
 
+/// Phase 1 when nobody sleeps and nothing is counted: which of the run's pairs (`own`, `par`:
+/// pairs `first..`) touch, their indices written to `touching`; returns how many. A pair
+/// whose state changed updates `touch`, and one that came apart forgets its history (`xis`).
+/// The test is `(dx² + dy²) + dz² < (ra + rb)²`, the same operations whichever variant runs.
+fn scan_plain(
+    centres: &[Centre],
+    kin: &[SphereKin],
+    partner: &[u32],
+    first: usize,
+    (own, par): (&[u32], &[u32]),
+    (touch, xis): (&mut [u8], &mut [Vec3]),
+    touching: &mut [u32],
+) -> usize {
+    #[cfg(target_arch = "x86_64")]
+    if kernel() != Kernel::Portable {
+        // SAFETY: every kernel but the portable one was chosen because the processor has
+        // AVX2 (AVX-512F processors have it too).
+        return unsafe {
+            scan_plain_avx2(
+                centres,
+                kin,
+                partner,
+                first,
+                (own, par),
+                (touch, xis),
+                touching,
+            )
+        };
+    }
+    scan_plain_scalar(
+        centres,
+        kin,
+        partner,
+        first,
+        0,
+        (own, par),
+        (touch, xis),
+        touching,
+        0,
+    )
+}
+
+/// [`scan_plain`] one pair at a time, from pair `from` of the run on, `count` already found.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn scan_plain_scalar(
+    centres: &[Centre],
+    kin: &[SphereKin],
+    partner: &[u32],
+    first: usize,
+    from: usize,
+    (own, par): (&[u32], &[u32]),
+    (touch, xis): (&mut [u8], &mut [Vec3]),
+    touching: &mut [u32],
+    mut count: usize,
+) -> usize {
+    for m in from..own.len() {
+        if let Some(&p) = partner.get(first + m + PREFETCH_AHEAD) {
+            prefetch(&centres[p as usize]);
+            prefetch(&kin[p as usize]);
+        }
+        let (a, b) = (&centres[own[m] as usize].0, &centres[par[m] as usize].0);
+        let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+        let rsum = a[3] + b[3];
+        let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
+        touching[count] = (first + m) as u32;
+        count += hit as usize;
+        if hit as u8 != touch[m] {
+            touch[m] = hit as u8;
+            if !hit {
+                xis[m] = Vec3::zeros();
+            }
+        }
+    }
+    count
+}
+
+/// [`scan_plain`] four pairs at a time: each centre is one 32-byte load, the four squared
+/// differences are transposed into components and summed in the scalar order.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn scan_plain_avx2(
+    centres: &[Centre],
+    kin: &[SphereKin],
+    partner: &[u32],
+    first: usize,
+    (own, par): (&[u32], &[u32]),
+    (touch, xis): (&mut [u8], &mut [Vec3]),
+    touching: &mut [u32],
+) -> usize {
+    use std::arch::x86_64::*;
+    // Bytes 0/1 of the four touching flags for each 4-bit hit mask.
+    const SPREAD: [u32; 16] = {
+        let mut t = [0u32; 16];
+        let mut m = 0;
+        while m < 16 {
+            let mut l = 0;
+            while l < 4 {
+                t[m] |= (((m >> l) & 1) as u32) << (8 * l);
+                l += 1;
+            }
+            m += 1;
+        }
+        t
+    };
+    let load = |c: &Centre| {
+        // SAFETY: `c` is 32 bytes on a 32-byte boundary.
+        unsafe { _mm256_load_pd(c.0.as_ptr()) }
+    };
+    // Flips the radius's sign, so that a − b' = (dx, dy, dz, ra + rb).
+    let flip = _mm256_set_pd(-0.0, 0.0, 0.0, 0.0);
+    let n = own.len();
+    let mut count = 0usize;
+    let mut m = 0usize;
+    while m + 4 <= n {
+        for l in 0..4 {
+            if let Some(&p) = partner.get(first + m + l + PREFETCH_AHEAD) {
+                prefetch(&centres[p as usize]);
+                prefetch(&kin[p as usize]);
+            }
+        }
+        let sq = |l: usize| {
+            let a = load(&centres[own[m + l] as usize]);
+            let b = _mm256_xor_pd(load(&centres[par[m + l] as usize]), flip);
+            let d = _mm256_sub_pd(a, b);
+            _mm256_mul_pd(d, d)
+        };
+        let (s0, s1, s2, s3) = (sq(0), sq(1), sq(2), sq(3));
+        let (t0, t1) = (_mm256_unpacklo_pd(s0, s1), _mm256_unpackhi_pd(s0, s1));
+        let (t2, t3) = (_mm256_unpacklo_pd(s2, s3), _mm256_unpackhi_pd(s2, s3));
+        let x = _mm256_permute2f128_pd::<0x20>(t0, t2);
+        let z = _mm256_permute2f128_pd::<0x31>(t0, t2);
+        let y = _mm256_permute2f128_pd::<0x20>(t1, t3);
+        let w = _mm256_permute2f128_pd::<0x31>(t1, t3);
+        let dist2 = _mm256_add_pd(_mm256_add_pd(x, y), z);
+        let bits = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(w, dist2)) as usize;
+        for l in 0..4 {
+            touching[count] = (first + m + l) as u32;
+            count += (bits >> l) & 1;
+        }
+        let flags = u32::from_le_bytes([touch[m], touch[m + 1], touch[m + 2], touch[m + 3]]);
+        if flags != SPREAD[bits] {
+            for l in 0..4 {
+                let hit = (bits >> l) & 1 != 0;
+                if hit as u8 != touch[m + l] {
+                    touch[m + l] = hit as u8;
+                    if !hit {
+                        xis[m + l] = Vec3::zeros();
+                    }
+                }
+            }
+        }
+        m += 4;
+    }
+    scan_plain_scalar(
+        centres,
+        kin,
+        partner,
+        first,
+        m,
+        (own, par),
+        (touch, xis),
+        touching,
+        count,
+    )
+}
+
 /// Evaluates every listed sphere pair and sphere–wall pair into `sums`.
 pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &ForceInput) {
     let n = inp.kin.len();
     sums.force.resize(n, Vec3::zeros());
     sums.torque.resize(n, Vec3::zeros());
-    sums.centres.resize(n, [0.0; 4]);
+    sums.centres.resize(n, Centre::default());
     sums.centres
         .par_chunks_mut(BLOCK)
         .zip(inp.kin.par_chunks(BLOCK))
         .for_each(|(c, k)| {
             for (c, k) in c.iter_mut().zip(k) {
-                *c = [k.pos.x, k.pos.y, k.pos.z, k.radius];
+                *c = Centre([k.pos.x, k.pos.y, k.pos.z, k.radius]);
             }
         });
     let centres = &sums.centres;
@@ -578,9 +754,31 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
         // history. Only pairs whose state changed write anything.
         let touching = &mut scratch.touching;
         touching.resize(PAIR_RUN, 0);
+        // The plain case (nobody sleeps, nothing counted): the same test without the
+        // sleepers' and counters' branches.
+        let plain = !inp.any_asleep && inp.wake.is_none() && inp.contact_count.is_none();
         for run in (ps..pe).step_by(PAIR_RUN) {
             let mut count = 0usize;
-            for k in run..(run + PAIR_RUN).min(pe) {
+            let end = (run + PAIR_RUN).min(pe);
+            if plain {
+                let part = (&owner[run..end], &partner[run..end]);
+                let state = (&mut touch[run - ps..end - ps], &mut xis[run - ps..end - ps]);
+                count = scan_plain(centres, kin, partner, run, part, state, touching);
+                touching_pairs(
+                    &touching[..count],
+                    owner,
+                    partner,
+                    xis,
+                    ps,
+                    (lo, hi),
+                    bf,
+                    bt,
+                    &mut scratch.cross,
+                    inp,
+                );
+                continue;
+            }
+            for k in run..end {
                 // The partners are scattered over the sphere arrays: fetch one a few pairs ahead
                 // (its centre for this phase, its kinematics for phase 2) so that its cache
                 // lines arrive while the pairs before it are checked.
@@ -592,7 +790,10 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                     // Two sleepers listed in case one wakes: nothing to evaluate yet.
                     continue;
                 }
-                let (a, b) = (&centres[owner[k] as usize], &centres[partner[k] as usize]);
+                let (a, b) = (
+                    &centres[owner[k] as usize].0,
+                    &centres[partner[k] as usize].0,
+                );
                 let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
                 let rsum = a[3] + b[3];
                 let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;

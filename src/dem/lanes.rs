@@ -28,6 +28,8 @@ pub trait Real:
     fn gt(self, o: Self) -> Self::Mask;
     /// `m ? a : b` per lane.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Whether any lane of `m` is set.
+    fn any(m: Self::Mask) -> bool;
 }
 
 impl Real for f64 {
@@ -55,6 +57,10 @@ impl Real for f64 {
     #[inline(always)]
     fn select(m: bool, a: Self, b: Self) -> Self {
         if m { a } else { b }
+    }
+    #[inline(always)]
+    fn any(m: bool) -> bool {
+        m
     }
 }
 
@@ -128,6 +134,10 @@ impl<const N: usize> Real for Lanes<N> {
             *x = if m[l] { a.0[l] } else { b.0[l] };
         }
         Lanes(r)
+    }
+    #[inline(always)]
+    fn any(m: [bool; N]) -> bool {
+        m.iter().fold(false, |a, &b| a | b)
     }
 }
 

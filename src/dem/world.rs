@@ -228,6 +228,24 @@ pub struct World {
     threads: usize,
 }
 
+/// The running maximum of how far spheres have moved past their rebuild trigger,
+/// `max(worst, |x − x_build| − clearance/2)` with `d2 = |x − x_build|²` (a NaN gives +∞). The
+/// square root is skipped when `d2` is clearly below `(worst + clearance/2)²`: the margin,
+/// 1e-12 of the magnitudes, exceeds every rounding error, so the maximum is the plain one.
+#[inline(always)]
+fn past_trigger(worst: f64, d2: f64, half_clearance_m: f64) -> f64 {
+    let u = (worst + half_clearance_m) - 1e-12 * (half_clearance_m + worst.abs());
+    if u > 0.0 && d2 < u * u {
+        return worst;
+    }
+    let e = d2.sqrt() - half_clearance_m;
+    if e.is_nan() {
+        f64::INFINITY
+    } else {
+        worst.max(e)
+    }
+}
+
 fn build_pool(threads: usize) -> DemResult<Arc<rayon::ThreadPool>> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -786,6 +804,7 @@ impl World {
             dt_s: history_dt_s,
             law: self.params.normal_dashpot,
             asleep: &self.sphere_asleep,
+            any_asleep: self.awake.len() < self.bodies.len(),
             awake_block: &self.awake_block,
             wake: self.params.sleep.enabled.then_some(self.params.sleep),
             contact_count: counting.then_some(&self.contact_count[..]),
@@ -983,14 +1002,14 @@ impl World {
         let has_bonds = !self.bonds.is_empty();
         let (bond_f, bond_t) = (&self.bond_force, &self.bond_torque);
         // Sphere kinematics of body `b` from its state; returns how far past the rebuild
-        // trigger its worst sphere is.
-        let place_spheres = |b: usize| -> f64 {
+        // trigger the worst sphere so far is (`worst` before this body).
+        let place_spheres = |b: usize, worst: f64| -> f64 {
             let range = sstart[b] as usize..sstart[b + 1] as usize;
             // SAFETY: body b and its sphere range are touched by task b only.
             unsafe {
                 let (x, v, q) = (com.get(b), vel.get(b), orient.get(b));
                 let w = *omega.get(b);
-                let mut excess = f64::NEG_INFINITY;
+                let mut excess = worst;
                 if single[b] {
                     let s = range.start;
                     let k = kin.get(s);
@@ -998,7 +1017,8 @@ impl World {
                     k.vel = *v;
                     k.omega = w;
                     if have_build {
-                        excess = (*x - pos_at_build[s]).norm() - 0.5 * clearance[s];
+                        let d2 = (*x - pos_at_build[s]).norm_squared();
+                        excess = past_trigger(excess, d2, 0.5 * clearance[s]);
                     }
                 } else {
                     let rot = q.to_rotation_matrix();
@@ -1009,21 +1029,17 @@ impl World {
                         k.vel = *v + w.cross(&arm);
                         k.omega = w;
                         if have_build {
-                            excess =
-                                excess.max((k.pos - pos_at_build[s]).norm() - 0.5 * clearance[s]);
+                            let d2 = (k.pos - pos_at_build[s]).norm_squared();
+                            excess = past_trigger(excess, d2, 0.5 * clearance[s]);
                         }
                     }
                 }
-                if excess.is_nan() {
-                    f64::INFINITY
-                } else {
-                    excess
-                }
+                excess
             }
         };
         // A step of body `b`. In a drift a free clump's turn is left to the caller (None), so
         // that several turn side by side, see [`free_rotation_lanes`].
-        let body_step = |b: usize| -> Option<f64> {
+        let body_step = |b: usize, worst: f64| -> Option<f64> {
             let range = sstart[b] as usize..sstart[b + 1] as usize;
             let free = motion[b] == Motion::Free;
             // SAFETY: body b and its sphere range are touched by task b only.
@@ -1045,36 +1061,38 @@ impl World {
                         (*force.get(b), *torque.get(b))
                     };
                     let (a_h, alpha_h) = (inv_mass[b] * half_dt, inv_inertia[b].x * half_dt);
+                    // Worked on in registers and stored once (a reload of a half-written
+                    // record would wait for the stores).
+                    let (mut v_s, mut w_s) = (k.vel, k.omega);
                     if pass.final_kick {
-                        k.vel += f * a_h;
-                        k.omega += tq * alpha_h;
-                        if !(k.vel.x + k.vel.y + k.vel.z + k.omega.x + k.omega.y + k.omega.z)
-                            .is_finite()
-                        {
+                        v_s += f * a_h;
+                        w_s += tq * alpha_h;
+                        if !(v_s.x + v_s.y + v_s.z + w_s.x + w_s.y + w_s.z).is_finite() {
                             bad.store(true, Ordering::Relaxed);
                         }
                     }
                     if !pass.drift {
+                        (k.vel, k.omega) = (v_s, w_s);
                         *force.get(b) = f;
                         *torque.get(b) = tq;
                         *com.get(b) = k.pos;
-                        *vel.get(b) = k.vel;
-                        *omega.get(b) = k.omega;
-                        *ang_mom.get(b) = k.omega * inertia[b].x;
-                        return Some(0.0);
+                        *vel.get(b) = v_s;
+                        *omega.get(b) = w_s;
+                        *ang_mom.get(b) = w_s * inertia[b].x;
+                        return Some(worst.max(0.0));
                     }
-                    k.vel += f * a_h;
-                    k.pos += k.vel * dt;
-                    k.omega += tq * alpha_h;
-                    let excess = if have_build {
-                        (k.pos - pos_at_build[s]).norm() - 0.5 * clearance[s]
+                    v_s += f * a_h;
+                    let p_s = k.pos + v_s * dt;
+                    w_s += tq * alpha_h;
+                    (k.pos, k.vel, k.omega) = (p_s, v_s, w_s);
+                    return Some(if have_build {
+                        past_trigger(
+                            worst,
+                            (p_s - pos_at_build[s]).norm_squared(),
+                            0.5 * clearance[s],
+                        )
                     } else {
-                        f64::NEG_INFINITY
-                    };
-                    return Some(if excess.is_nan() {
-                        f64::INFINITY
-                    } else {
-                        excess
+                        worst
                     });
                 }
                 let x = com.get(b);
@@ -1123,7 +1141,7 @@ impl World {
                     }
                 }
                 if !pass.drift {
-                    return Some(f64::NEG_INFINITY);
+                    return Some(worst);
                 }
                 match motion[b] {
                     Motion::Free => {
@@ -1142,7 +1160,7 @@ impl World {
                         }
                     }
                 }
-                Some(place_spheres(b))
+                Some(place_spheres(b, worst))
             }
         };
         let block_task = |blk: usize| -> f64 {
@@ -1156,7 +1174,7 @@ impl World {
                 unsafe { cross.apply(blk, sum_f.slice(r.clone()), sum_t.slice(r)) };
             }
             // Free clumps turn TURN_LANES at a time (a drift leaves their turn to this loop).
-            let turn = |group: &[u32]| -> f64 {
+            let turn = |group: &[u32], worst: f64| -> f64 {
                 let mut qs = [UnitQuaternion::identity(); TURN_LANES];
                 let mut ls = [Vec3::zeros(); TURN_LANES];
                 let mut invs = [Vec3::repeat(1.0); TURN_LANES];
@@ -1175,27 +1193,26 @@ impl World {
                 }
                 group
                     .iter()
-                    .map(|&b| place_spheres(b as usize))
-                    .fold(f64::NEG_INFINITY, f64::max)
+                    .fold(worst, |w, &b| place_spheres(b as usize, w))
             };
             let mut worst = f64::NEG_INFINITY;
             let mut turning = [0u32; TURN_LANES];
             let mut n = 0;
             for &b in bodies {
-                match body_step(b as usize) {
-                    Some(e) => worst = worst.max(e),
+                match body_step(b as usize, worst) {
+                    Some(e) => worst = e,
                     None => {
                         turning[n] = b;
                         n += 1;
                         if n == TURN_LANES {
-                            worst = worst.max(turn(&turning));
+                            worst = turn(&turning, worst);
                             n = 0;
                         }
                     }
                 }
             }
             if n > 0 {
-                worst = worst.max(turn(&turning[..n]));
+                worst = turn(&turning[..n], worst);
             }
             worst
         };
