@@ -18,10 +18,10 @@ use rayon::prelude::*;
 
 use super::Vec3;
 use super::body::SphereKin;
-use super::contact::{Dashpots, LawParams, NormalDashpot, contact_force, spring_dashpot};
+use super::contact::{LawParams, NormalDashpot, spring_dashpot};
 use super::lanes::{Lanes, Real, V3};
-use super::material::{MaterialId, MaterialTable};
-use super::neighbor::ContactLists;
+use super::material::{MaterialId, MaterialTable, PairParams};
+use super::neighbor::{ContactLists, WallSlot};
 use super::parallel::SharedMut;
 use super::wall::Wall;
 
@@ -99,6 +99,8 @@ struct BlockScratch {
     /// (target block, first entry in `grouped`), ascending by block, plus an end marker.
     groups: Vec<(u32, u32)>,
     touching: Vec<u32>,
+    /// The block's touching wall contacts of this pass, in slot order.
+    wall_touch: Vec<WallTouch>,
     /// Sleeping spheres this block's awake spheres struck hard enough to wake.
     wake: Vec<u32>,
 }
@@ -137,6 +139,17 @@ impl BlockScratch {
         }
         self.groups.push((u32::MAX, start));
     }
+}
+
+/// A touching sphere–wall contact found by the wall pass's first phase.
+#[derive(Clone, Copy, Debug)]
+struct WallTouch {
+    /// Index of the contact among the block's wall slots.
+    slot: u32,
+    /// Unit normal from the wall towards the sphere.
+    normal: Vec3,
+    /// m.
+    overlap_m: f64,
 }
 
 /// Per-sphere totals of contact forces and of their torques about the sphere centre, plus the
@@ -338,70 +351,47 @@ fn touching_pairs_lanes<const N: usize>(
     // One material pair for every contact (the common case): broadcast its parameters.
     let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
     for group in touching.chunks(N) {
-        // Gather the group into lanes. A short group is padded with copies of its first pair,
-        // whose results are dropped.
-        let mut g = [[0.0f64; 25]; N];
+        // Gather the group into lanes, column by column (no staging array to fill and read
+        // back). A short group is padded with copies of its first pair, whose results are
+        // dropped.
+        let pair = |l: usize| group[l.min(group.len() - 1)] as usize;
+        let idx: [(usize, usize, usize); N] =
+            std::array::from_fn(|l| (owner[pair(l)] as usize, partner[pair(l)] as usize, pair(l)));
+        macro_rules! col {
+            ($side:tt, $($f:tt).+) => {
+                Lanes::<N>(std::array::from_fn(|l| kin[idx[l].$side].$($f).+))
+            };
+        }
+        macro_rules! side {
+            ($s:tt) => {
+                KinLanes {
+                    pos: V3::new(col!($s, pos.x), col!($s, pos.y), col!($s, pos.z)),
+                    radius: col!($s, radius),
+                    vel: V3::new(col!($s, vel.x), col!($s, vel.y), col!($s, vel.z)),
+                    omega: V3::new(col!($s, omega.x), col!($s, omega.y), col!($s, omega.z)),
+                    inv_mass: col!($s, inv_mass),
+                }
+            };
+        }
+        let (a, b) = (side!(0), side!(1));
+        let xc = |c: usize| Lanes::<N>(std::array::from_fn(|l| xis[idx[l].2 - ps][c]));
+        let xi = V3::new(xc(0), xc(1), xc(2));
         // The law's parameters per lane, gathered only when the materials differ.
-        let mut law = [[0.0f64; 5]; N];
-        for (l, row) in g.iter_mut().enumerate() {
-            let k = group[l.min(group.len() - 1)] as usize;
-            let (i, j) = (owner[k] as usize, partner[k] as usize);
-            let (ka, kb) = (&kin[i], &kin[j]);
-            let x = &xis[k - ps];
-            if uniform.is_none() {
-                let p = inp.materials.pair(inp.material[i], inp.material[j]);
-                law[l] = [
+        let law: [[f64; 5]; N] = match &uniform {
+            Some(_) => [[0.0; 5]; N],
+            None => std::array::from_fn(|l| {
+                let p = inp
+                    .materials
+                    .pair(inp.material[idx[l].0], inp.material[idx[l].1]);
+                [
                     p.kn,
                     p.ks,
                     p.mu,
                     p.normal_dashpot_coef,
                     p.tangential_dashpot_coef,
-                ];
-            }
-            *row = [
-                ka.pos.x,
-                ka.pos.y,
-                ka.pos.z,
-                ka.radius,
-                ka.vel.x,
-                ka.vel.y,
-                ka.vel.z,
-                ka.omega.x,
-                ka.omega.y,
-                ka.omega.z,
-                ka.inv_mass,
-                kb.pos.x,
-                kb.pos.y,
-                kb.pos.z,
-                kb.radius,
-                kb.vel.x,
-                kb.vel.y,
-                kb.vel.z,
-                kb.omega.x,
-                kb.omega.y,
-                kb.omega.z,
-                kb.inv_mass,
-                x.x,
-                x.y,
-                x.z,
-            ];
-        }
-        let col = |c: usize| {
-            let mut v = [0.0; N];
-            for (l, x) in v.iter_mut().enumerate() {
-                *x = g[l][c];
-            }
-            Lanes(v)
+                ]
+            }),
         };
-        let side = |o: usize| KinLanes {
-            pos: V3::new(col(o), col(o + 1), col(o + 2)),
-            radius: col(o + 3),
-            vel: V3::new(col(o + 4), col(o + 5), col(o + 6)),
-            omega: V3::new(col(o + 7), col(o + 8), col(o + 9)),
-            inv_mass: col(o + 10),
-        };
-        let (a, b) = (side(0), side(11));
-        let xi = V3::new(col(22), col(23), col(24));
         let coef = match &uniform {
             Some(p) => (
                 Lanes::splat(p.kn),
@@ -436,6 +426,141 @@ fn touching_pairs_lanes<const N: usize>(
             }
         }
     }
+}
+
+/// The law on a block's touching wall contacts, `N` at a time, applied in slot order (so the
+/// sums are the same as one at a time): each slot's force and history, the sphere's force and
+/// torque (`bf`, `bt`: the block's, from sphere `lo`).
+#[inline(always)]
+fn wall_contacts_lanes<const N: usize>(
+    touch: &[WallTouch],
+    slots: &mut [WallSlot],
+    lo: usize,
+    bf: &mut [Vec3],
+    bt: &mut [Vec3],
+    inp: &ForceInput,
+) {
+    let kin = inp.kin;
+    let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
+    for group in touch.chunks(N) {
+        let at: [&WallTouch; N] = std::array::from_fn(|l| &group[l.min(group.len() - 1)]);
+        let sphere: [usize; N] =
+            std::array::from_fn(|l| slots[at[l].slot as usize].sphere as usize);
+        let wall: [&Wall; N] =
+            std::array::from_fn(|l| &inp.walls[slots[at[l].slot as usize].wall as usize]);
+        macro_rules! lanes {
+            ($l:ident => $e:expr) => {
+                Lanes::<N>(std::array::from_fn(|$l| $e))
+            };
+        }
+        let n = V3::new(
+            lanes!(l => at[l].normal.x),
+            lanes!(l => at[l].normal.y),
+            lanes!(l => at[l].normal.z),
+        );
+        let overlap = lanes!(l => at[l].overlap_m);
+        let radius = lanes!(l => kin[sphere[l]].radius);
+        let vel = V3::new(
+            lanes!(l => kin[sphere[l]].vel.x),
+            lanes!(l => kin[sphere[l]].vel.y),
+            lanes!(l => kin[sphere[l]].vel.z),
+        );
+        let omega = V3::new(
+            lanes!(l => kin[sphere[l]].omega.x),
+            lanes!(l => kin[sphere[l]].omega.y),
+            lanes!(l => kin[sphere[l]].omega.z),
+        );
+        let wall_vel = V3::new(
+            lanes!(l => wall[l].velocity_mps.x),
+            lanes!(l => wall[l].velocity_mps.y),
+            lanes!(l => wall[l].velocity_mps.z),
+        );
+        let xi = V3::new(
+            lanes!(l => slots[at[l].slot as usize].xi.x),
+            lanes!(l => slots[at[l].slot as usize].xi.y),
+            lanes!(l => slots[at[l].slot as usize].xi.z),
+        );
+        let pair = |l: usize| match &uniform {
+            Some(p) => *p,
+            None => *inp
+                .materials
+                .pair(inp.material[sphere[l]], wall[l].material),
+        };
+        let params: [PairParams; N] = std::array::from_fn(pair);
+        // The wall does not move under forces: m_eff is the sphere's mass (as
+        // `PairParams::dashpots(inv_m, 0)`).
+        let inv_sum = lanes!(l => kin[sphere[l]].inv_mass) + Lanes::splat(0.0);
+        let zero = Lanes::splat(0.0);
+        let has_mass = inv_sum.gt(zero);
+        let sqrt_m_eff = Lanes::select(
+            has_mass,
+            Lanes::splat(1.0) / Lanes::select(has_mass, inv_sum, Lanes::splat(1.0)).sqrt(),
+            zero,
+        );
+        let p = LawParams {
+            kn: lanes!(l => params[l].kn),
+            ks: lanes!(l => params[l].ks),
+            mu: lanes!(l => params[l].mu),
+            cn: lanes!(l => params[l].normal_dashpot_coef) * sqrt_m_eff,
+            cs: lanes!(l => params[l].tangential_dashpot_coef) * sqrt_m_eff,
+        };
+        let arm = n.scale(-(radius - Lanes::splat(0.5) * overlap));
+        let v_rel = (vel + omega.cross(arm)) - wall_vel;
+        let (f, xn) = spring_dashpot(n, overlap, v_rel, xi, &p, Lanes::splat(inp.dt_s), inp.law);
+        let tq = arm.cross(f);
+        for (l, t) in group.iter().enumerate() {
+            let get = |v: &V3<Lanes<N>>| Vec3::new(v.x.0[l], v.y.0[l], v.z.0[l]);
+            let slot = &mut slots[t.slot as usize];
+            (slot.xi, slot.force) = (get(&xn), get(&f));
+            let i = slot.sphere as usize - lo;
+            bf[i] += slot.force;
+            bt[i] += get(&tq);
+        }
+    }
+}
+
+/// [`wall_contacts_lanes`] with the widest vectors the processor has (as [`touching_pairs`]).
+fn wall_contacts(
+    touch: &[WallTouch],
+    slots: &mut [WallSlot],
+    lo: usize,
+    bf: &mut [Vec3],
+    bt: &mut [Vec3],
+    inp: &ForceInput,
+) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx512f")]
+        fn avx512(
+            t: &[WallTouch],
+            s: &mut [WallSlot],
+            lo: usize,
+            bf: &mut [Vec3],
+            bt: &mut [Vec3],
+            inp: &ForceInput,
+        ) {
+            wall_contacts_lanes::<8>(t, s, lo, bf, bt, inp)
+        }
+        #[target_feature(enable = "avx2")]
+        fn avx2(
+            t: &[WallTouch],
+            s: &mut [WallSlot],
+            lo: usize,
+            bf: &mut [Vec3],
+            bt: &mut [Vec3],
+            inp: &ForceInput,
+        ) {
+            wall_contacts_lanes::<8>(t, s, lo, bf, bt, inp)
+        }
+        match kernel() {
+            // SAFETY: `kernel` chose it because the processor supports AVX-512F.
+            Kernel::Avx512 => return unsafe { avx512(touch, slots, lo, bf, bt, inp) },
+            // SAFETY: `kernel` chose it because the processor supports AVX2.
+            Kernel::Avx2 => return unsafe { avx2(touch, slots, lo, bf, bt, inp) },
+            Kernel::Portable => {}
+        }
+    }
+    wall_contacts_lanes::<2>(touch, slots, lo, bf, bt, inp)
 }
 
 macro_rules! lanes_with_feature {
@@ -840,45 +965,32 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                 inp,
             );
         }
-        for slot in walls.iter_mut() {
+        // Walls in two phases as the pairs: which contacts touch (distance and normal, one at a
+        // time, as each wall's shape needs), then the law on the touching ones.
+        let wall_touch = &mut scratch.wall_touch;
+        wall_touch.clear();
+        for (k, slot) in walls.iter_mut().enumerate() {
             let i = slot.sphere as usize;
             if inp.asleep[i] != 0 {
                 continue;
             }
             let a = &kin[i];
-            let wall = &inp.walls[slot.wall as usize];
-            let (dist, n) = wall.distance(&a.pos);
+            let (dist, normal) = inp.walls[slot.wall as usize].distance(&a.pos);
             if dist >= a.radius {
                 slot.xi = Vec3::zeros();
                 slot.force = Vec3::zeros();
                 continue;
             }
-            let overlap = a.radius - dist;
-            let arm_a = n * -(a.radius - 0.5 * overlap);
-            let v_rel = a.vel + a.omega.cross(&arm_a) - wall.velocity_mps;
-            let p = inp.materials.pair(inp.material[i], wall.material);
-            let (cn, cs) = p.dashpots(a.inv_mass, 0.0);
-            let dash = Dashpots {
-                normal: cn,
-                tangential: cs,
-            };
-            let f = contact_force(
-                &n,
-                overlap,
-                &v_rel,
-                &mut slot.xi,
-                p,
-                &dash,
-                inp.dt_s,
-                inp.law,
-            );
-            slot.force = f;
-            bf[i - lo] += f;
-            bt[i - lo] += arm_a.cross(&f);
+            wall_touch.push(WallTouch {
+                slot: k as u32,
+                normal,
+                overlap_m: a.radius - dist,
+            });
             if let Some(c) = inp.contact_count {
                 c[i].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
         }
+        wall_contacts(wall_touch, walls, lo, bf, bt, inp);
         // Partners mostly lie in this block's successors: walk forward (or back) from here.
         scratch.group_cross(|sphere| {
             let mut t = blk;

@@ -1067,7 +1067,10 @@ impl World {
                     if pass.final_kick {
                         v_s += f * a_h;
                         w_s += tq * alpha_h;
-                        if !(v_s.x + v_s.y + v_s.z + w_s.x + w_s.y + w_s.z).is_finite() {
+                        // Any infinite or NaN component makes the sum so (the pairs first, so
+                        // the additions are not one long chain).
+                        let sum = v_s + w_s;
+                        if !(sum.x + sum.y + sum.z).is_finite() {
                             bad.store(true, Ordering::Relaxed);
                         }
                     }
