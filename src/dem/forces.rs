@@ -168,6 +168,10 @@ pub struct SphereSums {
     /// Every sphere's centre and radius `[x, y, z, r]`, copied from the kinematics at the
     /// start of a pass: phase 1 reads a third of the bytes it would read there.
     centres: Vec<Centre>,
+    /// For each target block, where its cross shares lie: `incoming[incoming_start[t] ..
+    /// incoming_start[t + 1]]` = (source block, first, end) in `grouped`, by source block.
+    incoming_start: Vec<u32>,
+    incoming: Vec<(u32, u32, u32)>,
 }
 
 /// A sphere's centre and radius `[x, y, z, r]` (m), on a 32-byte boundary so that one vector
@@ -180,6 +184,34 @@ impl SphereSums {
     /// Partner shares that crossed a block boundary in the last pass.
     pub fn cross_entries(&self) -> usize {
         self.blocks.iter().map(|b| b.cross.len()).sum()
+    }
+
+    /// Indexes the cross shares of the last pass by target block (a counting sort over the
+    /// few groups each block has), so that a block finds its shares without visiting every
+    /// other block's buffers.
+    fn index_cross(&mut self) {
+        let nb = self.block_count();
+        self.incoming_start.clear();
+        self.incoming_start.resize(nb + 2, 0);
+        for b in &self.blocks {
+            for w in b.groups.windows(2) {
+                self.incoming_start[w[0].0 as usize + 2] += 1;
+            }
+        }
+        for t in 2..nb + 2 {
+            self.incoming_start[t] += self.incoming_start[t - 1];
+        }
+        let total = self.incoming_start[nb + 1] as usize;
+        self.incoming.clear();
+        self.incoming.resize(total, (0, 0, 0));
+        for (src, b) in self.blocks.iter().enumerate() {
+            for w in b.groups.windows(2) {
+                let slot = &mut self.incoming_start[w[0].0 as usize + 1];
+                self.incoming[*slot as usize] = (src as u32, w[0].1, w[1].1);
+                *slot += 1;
+            }
+        }
+        // Now incoming_start[t] is the start of target t's shares, incoming_start[t + 1] its end.
     }
 
     /// Splits bodies into blocks of about [`BLOCK`] spheres; `sphere_start` is the bodies'
@@ -202,7 +234,10 @@ impl SphereSums {
             .resize_with(self.block_count(), BlockScratch::default);
         for blk in &mut self.blocks {
             blk.cross.clear();
+            blk.groups.clear();
         }
+        self.incoming_start.clear();
+        self.incoming.clear();
     }
 
     /// Number of blocks.
@@ -231,6 +266,8 @@ impl SphereSums {
                 blocks: &self.blocks,
                 block_start: &self.block_start,
                 block_body_start: &self.block_body_start,
+                incoming_start: &self.incoming_start,
+                incoming: &self.incoming,
             },
         )
     }
@@ -241,6 +278,8 @@ pub struct CrossView<'a> {
     blocks: &'a [BlockScratch],
     block_start: &'a [u32],
     block_body_start: &'a [u32],
+    incoming_start: &'a [u32],
+    incoming: &'a [(u32, u32, u32)],
 }
 
 impl CrossView<'_> {
@@ -263,16 +302,14 @@ impl CrossView<'_> {
     /// (`force`, `torque`: the block's slices), in source-block order.
     pub fn apply(&self, t: usize, force: &mut [Vec3], torque: &mut [Vec3]) {
         let lo = self.block_start[t];
-        for (src, b) in self.blocks.iter().enumerate() {
-            if src == t {
-                continue;
-            }
-            if let Some(w) = b.groups.windows(2).find(|w| w[0].0 == t as u32) {
-                for e in &b.grouped[w[0].1 as usize..w[1].1 as usize] {
-                    let s = (e.sphere - lo) as usize;
-                    force[s] += e.force;
-                    torque[s] += e.torque;
-                }
+        let Some(range) = self.incoming_start.get(t..t + 2) else {
+            return;
+        };
+        for &(src, first, end) in &self.incoming[range[0] as usize..range[1] as usize] {
+            for e in &self.blocks[src as usize].grouped[first as usize..end as usize] {
+                let s = (e.sphere - lo) as usize;
+                force[s] += e.force;
+                torque[s] += e.torque;
             }
         }
     }
@@ -1013,4 +1050,5 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
             .enumerate()
             .for_each(|(blk, c)| block_task(blk, c));
     }
+    sums.index_cross();
 }
