@@ -626,7 +626,8 @@ lanes_with_feature!(touching_pairs_avx2, "avx2", 8);
 
 /// Runs phase 2 with the widest vectors the processor has: 8 lanes with AVX-512, 8 with AVX2
 /// (two registers per value: two groups' chains of square roots and divisions overlap; 3 %
-/// faster than 4 lanes on an AMD EPYC), else 2. The results are the same whichever runs: the lane arithmetic is identical.
+/// faster than 4 lanes on an AMD EPYC), else 2. The results are the same whichever runs: the
+/// lane arithmetic is identical.
 #[allow(clippy::too_many_arguments)]
 fn touching_pairs(
     touching: &[u32],
@@ -920,74 +921,63 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
         // sleepers' and counters' branches.
         let plain = !inp.any_asleep && inp.wake.is_none() && inp.contact_count.is_none();
         for run in (ps..pe).step_by(PAIR_RUN) {
-            let mut count = 0usize;
             let end = (run + PAIR_RUN).min(pe);
-            if plain {
+            let count = if plain {
                 let part = (&owner[run..end], &partner[run..end]);
                 let state = (&mut touch[run - ps..end - ps], &mut xis[run - ps..end - ps]);
-                count = scan_plain(centres, kin, partner, run, part, state, touching);
-                touching_pairs(
-                    &touching[..count],
-                    owner,
-                    partner,
-                    xis,
-                    ps,
-                    (lo, hi),
-                    bf,
-                    bt,
-                    &mut scratch.cross,
-                    inp,
-                );
-                continue;
-            }
-            for k in run..end {
-                // The partners are scattered over the sphere arrays: fetch one a few pairs ahead
-                // (its centre for this phase, its kinematics for phase 2) so that its cache
-                // lines arrive while the pairs before it are checked.
-                if let Some(&p) = partner.get(k + PREFETCH_AHEAD) {
-                    prefetch(&centres[p as usize]);
-                    prefetch(&kin[p as usize]);
-                }
-                if inp.asleep[owner[k] as usize] & inp.asleep[partner[k] as usize] != 0 {
-                    // Two sleepers listed in case one wakes: nothing to evaluate yet.
-                    continue;
-                }
-                let (a, b) = (
-                    &centres[owner[k] as usize].0,
-                    &centres[partner[k] as usize].0,
-                );
-                let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
-                let rsum = a[3] + b[3];
-                let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
-                touching[count] = k as u32;
-                count += hit as usize;
-                if let (true, Some(c)) = (hit, inp.contact_count) {
-                    use std::sync::atomic::Ordering::Relaxed;
-                    c[owner[k] as usize].fetch_add(1, Relaxed);
-                    c[partner[k] as usize].fetch_add(1, Relaxed);
-                }
-                if let Some(w) = &inp.wake {
-                    let (i, j) = (owner[k] as usize, partner[k] as usize);
-                    if hit && inp.asleep[i] != inp.asleep[j] {
-                        // An awake sphere touching a sleeping one: wake it if it comes fast or
-                        // pushes deep.
-                        let (awake, sleeper) = if inp.asleep[i] == 0 { (i, j) } else { (j, i) };
-                        let overlap = rsum - (dx * dx + dy * dy + dz * dz).sqrt();
-                        let fast =
-                            kin[awake].vel.norm_squared() > w.wake_speed_mps * w.wake_speed_mps;
-                        let deep = overlap > w.wake_overlap_fraction * a[3].min(b[3]);
-                        if fast || deep {
-                            scratch.wake.push(sleeper as u32);
+                scan_plain(centres, kin, partner, run, part, state, touching)
+            } else {
+                let mut count = 0usize;
+                for k in run..end {
+                    // The partners are scattered over the sphere arrays: fetch one a few pairs
+                    // ahead (its centre for this phase, its kinematics for phase 2) so that its
+                    // cache lines arrive while the pairs before it are checked.
+                    if let Some(&p) = partner.get(k + PREFETCH_AHEAD) {
+                        prefetch(&centres[p as usize]);
+                        prefetch(&kin[p as usize]);
+                    }
+                    if inp.asleep[owner[k] as usize] & inp.asleep[partner[k] as usize] != 0 {
+                        // Two sleepers listed in case one wakes: nothing to evaluate yet.
+                        continue;
+                    }
+                    let (a, b) = (
+                        &centres[owner[k] as usize].0,
+                        &centres[partner[k] as usize].0,
+                    );
+                    let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
+                    let rsum = a[3] + b[3];
+                    let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
+                    touching[count] = k as u32;
+                    count += hit as usize;
+                    if let (true, Some(c)) = (hit, inp.contact_count) {
+                        use std::sync::atomic::Ordering::Relaxed;
+                        c[owner[k] as usize].fetch_add(1, Relaxed);
+                        c[partner[k] as usize].fetch_add(1, Relaxed);
+                    }
+                    if let Some(w) = &inp.wake {
+                        let (i, j) = (owner[k] as usize, partner[k] as usize);
+                        if hit && inp.asleep[i] != inp.asleep[j] {
+                            // An awake sphere touching a sleeping one: wake it if it comes fast or
+                            // pushes deep.
+                            let (awake, sleeper) = if inp.asleep[i] == 0 { (i, j) } else { (j, i) };
+                            let overlap = rsum - (dx * dx + dy * dy + dz * dz).sqrt();
+                            let fast =
+                                kin[awake].vel.norm_squared() > w.wake_speed_mps * w.wake_speed_mps;
+                            let deep = overlap > w.wake_overlap_fraction * a[3].min(b[3]);
+                            if fast || deep {
+                                scratch.wake.push(sleeper as u32);
+                            }
+                        }
+                    }
+                    if hit as u8 != touch[k - ps] {
+                        touch[k - ps] = hit as u8;
+                        if !hit {
+                            xis[k - ps] = Vec3::zeros();
                         }
                     }
                 }
-                if hit as u8 != touch[k - ps] {
-                    touch[k - ps] = hit as u8;
-                    if !hit {
-                        xis[k - ps] = Vec3::zeros();
-                    }
-                }
-            }
+                count
+            };
             // Phase 2: the law on the touching pairs.
             touching_pairs(
                 &touching[..count],
