@@ -567,28 +567,24 @@ fn wall_contacts(
 ) {
     #[cfg(target_arch = "x86_64")]
     {
-        #[target_feature(enable = "avx512f")]
-        fn avx512(
-            t: &[WallTouch],
-            s: &mut [WallSlot],
-            lo: usize,
-            bf: &mut [Vec3],
-            bt: &mut [Vec3],
-            inp: &ForceInput,
-        ) {
-            wall_contacts_lanes::<8>(t, s, lo, bf, bt, inp)
+        // The same lanes compiled for each instruction set.
+        macro_rules! with_feature {
+            ($name:ident, $feat:literal) => {
+                #[target_feature(enable = $feat)]
+                fn $name(
+                    t: &[WallTouch],
+                    s: &mut [WallSlot],
+                    lo: usize,
+                    bf: &mut [Vec3],
+                    bt: &mut [Vec3],
+                    inp: &ForceInput,
+                ) {
+                    wall_contacts_lanes::<8>(t, s, lo, bf, bt, inp)
+                }
+            };
         }
-        #[target_feature(enable = "avx2")]
-        fn avx2(
-            t: &[WallTouch],
-            s: &mut [WallSlot],
-            lo: usize,
-            bf: &mut [Vec3],
-            bt: &mut [Vec3],
-            inp: &ForceInput,
-        ) {
-            wall_contacts_lanes::<8>(t, s, lo, bf, bt, inp)
-        }
+        with_feature!(avx512, "avx512f");
+        with_feature!(avx2, "avx2");
         match kernel() {
             // SAFETY: `kernel` chose it because the processor supports AVX-512F.
             Kernel::Avx512 => return unsafe { avx512(touch, slots, lo, bf, bt, inp) },
