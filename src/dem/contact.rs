@@ -14,13 +14,11 @@
 //!   `ξ = −Fs/ks` (the dashpot is inactive while slipping, as in PFC's linear model).
 //!
 //! Dashpots `cn = 2·βn·sqrt(m_eff·kn)`, `cs = 2·βs·sqrt(m_eff·ks)` are set per contact from the
-//! effective mass (see [`super::material`]).
+//! effective mass ([`sqrt_effective_mass`]; the mixing rule is in [`super::material`]).
 
 use serde::{Deserialize, Serialize};
 
-use super::Vec3;
 use super::lanes::{Real, V3};
-use super::material::PairParams;
 
 /// How the normal dashpot behaves when the contact is separating fast.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -32,15 +30,6 @@ pub enum NormalDashpot {
     NoTension,
     /// Linear dashpot, may pull while overlapping: `e = exp(−π·β/sqrt(1−β²))`.
     Tensile,
-}
-
-/// Per-contact coefficients fixed when the contact enters the neighbour list.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct Dashpots {
-    /// Normal dashpot cn, N·s/m.
-    pub normal: f64,
-    /// Tangential dashpot cs, N·s/m.
-    pub tangential: f64,
 }
 
 /// Contact parameters of one contact (or one per lane).
@@ -105,30 +94,18 @@ pub fn spring_dashpot<T: Real>(
     (n.scale(fn_mag) + ft, xi_new)
 }
 
-/// [`spring_dashpot`] on one contact with the engine's vector type, updating `xi` in place.
+/// `sqrt(m_eff)` from the two bodies' summed inverse masses, `1/sqrt(1/m1 + 1/m2)` (a wall or
+/// prescribed body adds 0): the dashpots are `c = 2·β·sqrt(k)·sqrt(m_eff)`. Two bodies without
+/// free mass get 0, no dashpot (neither moves under forces).
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
-pub fn contact_force(
-    n: &Vec3,
-    overlap_m: f64,
-    v_rel: &Vec3,
-    xi: &mut Vec3,
-    p: &PairParams,
-    d: &Dashpots,
-    dt_s: f64,
-    law: NormalDashpot,
-) -> Vec3 {
-    let v3 = |v: &Vec3| V3::new(v.x, v.y, v.z);
-    let lp = LawParams {
-        kn: p.kn,
-        ks: p.ks,
-        mu: p.mu,
-        cn: d.normal,
-        cs: d.tangential,
-    };
-    let (f, x) = spring_dashpot(v3(n), overlap_m, v3(v_rel), v3(xi), &lp, dt_s, law);
-    *xi = Vec3::new(x.x, x.y, x.z);
-    Vec3::new(f.x, f.y, f.z)
+pub fn sqrt_effective_mass<T: Real>(inv_mass_sum: T) -> T {
+    let zero = T::splat(0.0);
+    let has_mass = inv_mass_sum.gt(zero);
+    T::select(
+        has_mass,
+        T::splat(1.0) / T::select(has_mass, inv_mass_sum, T::splat(1.0)).sqrt(),
+        zero,
+    )
 }
 
 /// Coefficient of restitution of a head-on linear spring–dashpot impact with the normal force

@@ -1,4 +1,4 @@
-//! The force pass: the contact law ([`super::contact::contact_force`]) over every listed pair
+//! The force pass: the contact law ([`super::contact::spring_dashpot`]) over every listed pair
 //! and sphere–wall pair, summed into per-sphere force and torque (about the sphere's centre).
 //!
 //! Spheres are processed in fixed blocks of about [`BLOCK`] consecutive indices (never
@@ -18,7 +18,7 @@ use rayon::prelude::*;
 
 use super::Vec3;
 use super::body::SphereKin;
-use super::contact::{LawParams, NormalDashpot, spring_dashpot};
+use super::contact::{LawParams, NormalDashpot, spring_dashpot, sqrt_effective_mass};
 use super::lanes::{Lanes, Real, V3};
 use super::material::{MaterialId, MaterialTable, PairParams};
 use super::neighbor::{ContactLists, WallSlot};
@@ -350,13 +350,7 @@ fn sphere_pair<T: Real>(
     let arm_b = arm_a + d;
     let v_rel = (a.vel + a.omega.cross(arm_a)) - (b.vel + b.omega.cross(arm_b));
     // Dashpots from the effective mass: c = 2·β·sqrt(k)·sqrt(m_eff).
-    let inv_sum = a.inv_mass + b.inv_mass;
-    let has_mass = inv_sum.gt(zero);
-    let sqrt_m_eff = T::select(
-        has_mass,
-        T::splat(1.0) / T::select(has_mass, inv_sum, T::splat(1.0)).sqrt(),
-        zero,
-    );
+    let sqrt_m_eff = sqrt_effective_mass(a.inv_mass + b.inv_mass);
     let p = LawParams {
         kn,
         ks,
@@ -524,16 +518,8 @@ fn wall_contacts_lanes<const N: usize>(
                 .pair(inp.material[sphere[l]], wall[l].material),
         };
         let params: [PairParams; N] = std::array::from_fn(pair);
-        // The wall does not move under forces: m_eff is the sphere's mass (as
-        // `PairParams::dashpots(inv_m, 0)`).
-        let inv_sum = lanes!(l => kin[sphere[l]].inv_mass) + Lanes::splat(0.0);
-        let zero = Lanes::splat(0.0);
-        let has_mass = inv_sum.gt(zero);
-        let sqrt_m_eff = Lanes::select(
-            has_mass,
-            Lanes::splat(1.0) / Lanes::select(has_mass, inv_sum, Lanes::splat(1.0)).sqrt(),
-            zero,
-        );
+        // The wall does not move under forces: m_eff is the sphere's mass.
+        let sqrt_m_eff = sqrt_effective_mass(lanes!(l => kin[sphere[l]].inv_mass));
         let p = LawParams {
             kn: lanes!(l => params[l].kn),
             ks: lanes!(l => params[l].ks),

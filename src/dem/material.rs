@@ -108,24 +108,6 @@ impl PairParams {
             tangential_dashpot_coef: 2.0 * beta_s * ks.sqrt(),
         }
     }
-
-    /// Normal and tangential dashpot coefficients (N·s/m) for a contact whose bodies have
-    /// inverse masses `inv_m1`, `inv_m2` (0 for walls and prescribed bodies):
-    /// `c = 2·β·sqrt(m_eff·k)`.
-    #[inline(always)]
-    pub fn dashpots(&self, inv_m1: f64, inv_m2: f64) -> (f64, f64) {
-        let inv_sum = inv_m1 + inv_m2;
-        // Two prescribed bodies: no free mass, no dashpot (neither moves under forces).
-        let sqrt_m_eff = if inv_sum > 0.0 {
-            1.0 / inv_sum.sqrt()
-        } else {
-            0.0
-        };
-        (
-            self.normal_dashpot_coef * sqrt_m_eff,
-            self.tangential_dashpot_coef * sqrt_m_eff,
-        )
-    }
 }
 
 /// Identifies a material inside a [`MaterialTable`].
