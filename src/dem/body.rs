@@ -126,6 +126,7 @@ impl Bodies {
 /// half step while forces are evaluated). The velocity of any material point `c` of the
 /// sphere's body is `vel + omega × (c − pos)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[repr(C)]
 pub struct SphereKin {
     /// Centre, world frame, m.
     pub pos: Vec3,

@@ -315,6 +315,141 @@ impl CrossView<'_> {
     }
 }
 
+/// A group gathered into lanes: the owners' kinematics, the partners', the pairs' histories.
+type Gathered<const N: usize> = (KinLanes<Lanes<N>>, KinLanes<Lanes<N>>, V3<Lanes<N>>);
+
+/// Phase 2's gather, column by column: any width, any processor. Lane `l` holds owner
+/// `idx[l].0`, partner `idx[l].1` and history slot `idx[l].2`.
+#[inline(always)]
+fn column_gather<const N: usize>(
+    kin: &[SphereKin],
+    xis: &[Vec3],
+    idx: &[(usize, usize, usize); N],
+) -> Gathered<N> {
+    #[inline(always)]
+    fn col<const N: usize>(
+        kin: &[SphereKin],
+        s: &[usize; N],
+        f: impl Fn(&SphereKin) -> f64,
+    ) -> Lanes<N> {
+        Lanes(std::array::from_fn(|l| f(&kin[s[l]])))
+    }
+    let side = |s: [usize; N]| KinLanes {
+        pos: V3::new(
+            col(kin, &s, |k| k.pos.x),
+            col(kin, &s, |k| k.pos.y),
+            col(kin, &s, |k| k.pos.z),
+        ),
+        radius: col(kin, &s, |k| k.radius),
+        vel: V3::new(
+            col(kin, &s, |k| k.vel.x),
+            col(kin, &s, |k| k.vel.y),
+            col(kin, &s, |k| k.vel.z),
+        ),
+        omega: V3::new(
+            col(kin, &s, |k| k.omega.x),
+            col(kin, &s, |k| k.omega.y),
+            col(kin, &s, |k| k.omega.z),
+        ),
+        inv_mass: col(kin, &s, |k| k.inv_mass),
+    };
+    let c = |c: usize| Lanes::<N>(std::array::from_fn(|l| xis[idx[l].2][c]));
+    (
+        side(idx.map(|t| t.0)),
+        side(idx.map(|t| t.1)),
+        V3::new(c(0), c(1), c(2)),
+    )
+}
+
+/// Phase 2's gather with AVX2 for 4 or 8 lanes (`$n`), the same values as [`column_gather`]:
+/// each sphere record is read as three 32-byte rows and transposed in registers (instead of 11
+/// scalar loads and inserts per lane and side), each history's x and y as one 16-byte load. A
+/// closure expression, written inside the AVX2 kernels so that it inherits their target
+/// feature and is inlined there.
+#[cfg(target_arch = "x86_64")]
+const _: () = {
+    // The row loads below rely on this layout.
+    use std::mem::{offset_of, size_of};
+    assert!(size_of::<SphereKin>() == 88);
+    assert!(offset_of!(SphereKin, radius) == 24 && offset_of!(SphereKin, vel) == 32);
+    assert!(offset_of!(SphereKin, omega) == 56 && offset_of!(SphereKin, inv_mass) == 80);
+    assert!(size_of::<Vec3>() == 24);
+};
+
+#[cfg(target_arch = "x86_64")]
+macro_rules! avx2_gather {
+    ($n:literal) => {
+        |kin: &[SphereKin], xis: &[Vec3], idx: &[(usize, usize, usize); $n]| -> Gathered<$n> {
+            use std::arch::x86_64::*;
+            /// Groups of four lanes.
+            const H: usize = $n / 4;
+            // SAFETY: H 4-lane vectors are $n f64 in lane order.
+            let join = |c: [__m256d; H]| {
+                Lanes::<$n>(unsafe { std::mem::transmute::<[__m256d; H], [f64; $n]>(c) })
+            };
+            // 4x4 transpose: column c holds element c of every row.
+            macro_rules! transpose4 {
+                ($r0:expr, $r1:expr, $r2:expr, $r3:expr) => {{
+                    let (t0, t1) = (_mm256_unpacklo_pd($r0, $r1), _mm256_unpackhi_pd($r0, $r1));
+                    let (t2, t3) = (_mm256_unpacklo_pd($r2, $r3), _mm256_unpackhi_pd($r2, $r3));
+                    [
+                        _mm256_permute2f128_pd::<0x20>(t0, t2),
+                        _mm256_permute2f128_pd::<0x20>(t1, t3),
+                        _mm256_permute2f128_pd::<0x31>(t0, t2),
+                        _mm256_permute2f128_pd::<0x31>(t1, t3),
+                    ]
+                }};
+            }
+            // SphereKin is repr(C): pos (bytes 0-23), radius (24), vel (32-55), omega
+            // (56-79), inv_mass (80-87); rows at 0, 32 and 56 cover it without reading past
+            // the record.
+            macro_rules! side {
+                ($sphere:expr) => {{
+                    let sphere: [usize; $n] = $sphere;
+                    let rows = |h: usize, at: usize| {
+                        let row = |l: usize| {
+                            let r: *const SphereKin = &kin[sphere[4 * h + l]];
+                            // SAFETY: bytes at..at + 32 lie inside the 88-byte record.
+                            unsafe { _mm256_loadu_pd(r.cast::<u8>().add(at).cast::<f64>()) }
+                        };
+                        transpose4!(row(0), row(1), row(2), row(3))
+                    };
+                    let q: [[[__m256d; 4]; 3]; H] =
+                        std::array::from_fn(|h| [rows(h, 0), rows(h, 32), rows(h, 56)]);
+                    let c = |r: usize, c: usize| join(std::array::from_fn(|h| q[h][r][c]));
+                    KinLanes {
+                        pos: V3::new(c(0, 0), c(0, 1), c(0, 2)),
+                        radius: c(0, 3),
+                        vel: V3::new(c(1, 0), c(1, 1), c(1, 2)),
+                        omega: V3::new(c(2, 0), c(2, 1), c(2, 2)),
+                        inv_mass: c(2, 3),
+                    }
+                }};
+            }
+            // History: x and y of slots l and l + 2 in one register, then interleaved.
+            let xy = |l: usize| {
+                let (a, b) = (&xis[idx[l].2], &xis[idx[l + 2].2]);
+                // SAFETY: the first 16 bytes of each 24-byte Vec3.
+                unsafe { _mm256_loadu2_m128d(b.as_ptr(), a.as_ptr()) }
+            };
+            let hx: [(__m256d, __m256d); H] = std::array::from_fn(|h| {
+                let (a, b) = (xy(4 * h), xy(4 * h + 1));
+                (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
+            });
+            let z = Lanes(std::array::from_fn(|l| xis[idx[l].2].z));
+            (
+                side!(idx.map(|t| t.0)),
+                side!(idx.map(|t| t.1)),
+                V3::new(
+                    join(std::array::from_fn(|h| hx[h].0)),
+                    join(std::array::from_fn(|h| hx[h].1)),
+                    z,
+                ),
+            )
+        }
+    };
+}
+
 /// One sphere's kinematics in lane form.
 #[derive(Clone, Copy)]
 struct KinLanes<T> {
@@ -377,36 +512,21 @@ fn touching_pairs_lanes<const N: usize>(
     bt: &mut [Vec3],
     cross: &mut Vec<CrossEntry>,
     inp: &ForceInput,
+    gather: impl Fn(&[SphereKin], &[Vec3], &[(usize, usize, usize); N]) -> Gathered<N>,
 ) {
     let kin = inp.kin;
     // One material pair for every contact (the common case): broadcast its parameters.
     let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
     for group in touching.chunks(N) {
-        // Gather the group into lanes, column by column (no staging array to fill and read
-        // back). A short group is padded with copies of its first pair, whose results are
+        // Gather the group into lanes (`gather`: column by column, or whole rows transposed
+        // with AVX2). A short group is padded with copies of its last pair, whose results are
         // dropped.
-        let pair = |l: usize| group[l.min(group.len() - 1)] as usize;
-        let idx: [(usize, usize, usize); N] =
-            std::array::from_fn(|l| (owner[pair(l)] as usize, partner[pair(l)] as usize, pair(l)));
-        macro_rules! col {
-            ($side:tt, $($f:tt).+) => {
-                Lanes::<N>(std::array::from_fn(|l| kin[idx[l].$side].$($f).+))
-            };
+        let mut idx = [(0usize, 0usize, 0usize); N];
+        for (l, slot) in idx.iter_mut().enumerate() {
+            let k = group[l.min(group.len() - 1)] as usize;
+            *slot = (owner[k] as usize, partner[k] as usize, k - ps);
         }
-        macro_rules! side {
-            ($s:tt) => {
-                KinLanes {
-                    pos: V3::new(col!($s, pos.x), col!($s, pos.y), col!($s, pos.z)),
-                    radius: col!($s, radius),
-                    vel: V3::new(col!($s, vel.x), col!($s, vel.y), col!($s, vel.z)),
-                    omega: V3::new(col!($s, omega.x), col!($s, omega.y), col!($s, omega.z)),
-                    inv_mass: col!($s, inv_mass),
-                }
-            };
-        }
-        let (a, b) = (side!(0), side!(1));
-        let xc = |c: usize| Lanes::<N>(std::array::from_fn(|l| xis[idx[l].2 - ps][c]));
-        let xi = V3::new(xc(0), xc(1), xc(2));
+        let (a, b, xi) = gather(kin, xis, &idx);
         // The law's parameters per lane, gathered only when the materials differ.
         let law: [[f64; 5]; N] = match &uniform {
             Some(_) => [[0.0; 5]; N],
@@ -599,7 +719,10 @@ macro_rules! lanes_with_feature {
             cross: &mut Vec<CrossEntry>,
             inp: &ForceInput,
         ) {
-            touching_pairs_lanes::<$n>(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+            let gather = avx2_gather!($n);
+            touching_pairs_lanes::<$n>(
+                touching, owner, partner, xis, ps, block, bf, bt, cross, inp, gather,
+            )
         }
     };
 }
@@ -634,9 +757,19 @@ fn touching_pairs(
         Kernel::Avx2 => unsafe {
             touching_pairs_avx2(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
         },
-        Kernel::Portable => {
-            touching_pairs_lanes::<2>(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
-        }
+        Kernel::Portable => touching_pairs_lanes::<2>(
+            touching,
+            owner,
+            partner,
+            xis,
+            ps,
+            block,
+            bf,
+            bt,
+            cross,
+            inp,
+            column_gather,
+        ),
     }
 }
 
@@ -782,19 +915,43 @@ fn scan_plain_avx2(
     };
     // Flips the radius's sign, so that a − b' = (dx, dy, dz, ra + rb).
     let flip = _mm256_set_pd(-0.0, 0.0, 0.0, 0.0);
-    let n = own.len();
+    // For each 4-bit hit mask, the byte shuffle that packs the hit lanes' indices to the front.
+    const COMPRESS: [[u8; 16]; 16] = {
+        let mut t = [[0x80u8; 16]; 16];
+        let mut m = 0;
+        while m < 16 {
+            let (mut l, mut at) = (0, 0);
+            while l < 4 {
+                if (m >> l) & 1 != 0 {
+                    let mut b = 0;
+                    while b < 4 {
+                        t[m][4 * at + b] = (4 * l + b) as u8;
+                        b += 1;
+                    }
+                    at += 1;
+                }
+                l += 1;
+            }
+            m += 1;
+        }
+        t
+    };
+    let n = own.len().min(par.len()).min(touch.len()).min(xis.len());
     let mut count = 0usize;
     let mut m = 0usize;
-    while m + 4 <= n {
-        for l in 0..4 {
-            if let Some(&p) = partner.get(first + m + l + PREFETCH_AHEAD) {
+    let step = _mm_set_epi32(3, 2, 1, 0);
+    while m + 4 <= n && m + 4 <= touching.len() {
+        if let Some(ahead) = partner.get(first + m + PREFETCH_AHEAD..first + m + PREFETCH_AHEAD + 4)
+        {
+            for &p in ahead {
                 prefetch(&centres[p as usize]);
                 prefetch(&kin[p as usize]);
             }
         }
+        let (o4, p4) = (&own[m..m + 4], &par[m..m + 4]);
         let sq = |l: usize| {
-            let a = load(&centres[own[m + l] as usize]);
-            let b = _mm256_xor_pd(load(&centres[par[m + l] as usize]), flip);
+            let a = load(&centres[o4[l] as usize]);
+            let b = _mm256_xor_pd(load(&centres[p4[l] as usize]), flip);
             let d = _mm256_sub_pd(a, b);
             _mm256_mul_pd(d, d)
         };
@@ -806,17 +963,22 @@ fn scan_plain_avx2(
         let y = _mm256_permute2f128_pd::<0x20>(t1, t3);
         let w = _mm256_permute2f128_pd::<0x31>(t1, t3);
         let dist2 = _mm256_add_pd(_mm256_add_pd(x, y), z);
-        let bits = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(w, dist2)) as usize;
-        for l in 0..4 {
-            touching[count] = (first + m + l) as u32;
-            count += (bits >> l) & 1;
+        let bits = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(w, dist2)) as usize & 15;
+        // The hit pairs' indices, packed to the front of four slots at `count` (the slots
+        // after the hits are overwritten by the next four).
+        let index = _mm_add_epi32(_mm_set1_epi32((first + m) as i32), step);
+        // SAFETY: COMPRESS[bits] is 16 bytes; count + 4 <= m + 4 <= touching.len().
+        unsafe {
+            let packed = _mm_shuffle_epi8(index, _mm_loadu_si128(COMPRESS[bits].as_ptr().cast()));
+            _mm_storeu_si128(touching.as_mut_ptr().add(count).cast(), packed);
         }
-        let flags = u32::from_le_bytes([touch[m], touch[m + 1], touch[m + 2], touch[m + 3]]);
-        if flags != SPREAD[bits] {
+        count += bits.count_ones() as usize;
+        let t4: &mut [u8; 4] = (&mut touch[m..m + 4]).try_into().expect("four flags");
+        if u32::from_le_bytes(*t4) != SPREAD[bits] {
             for l in 0..4 {
                 let hit = (bits >> l) & 1 != 0;
-                if hit as u8 != touch[m + l] {
-                    touch[m + l] = hit as u8;
+                if hit as u8 != t4[l] {
+                    t4[l] = hit as u8;
                     if !hit {
                         xis[m + l] = Vec3::zeros();
                     }
