@@ -165,20 +165,11 @@ pub struct SphereSums {
     pub block_start: Vec<u32>,
     /// First body of each block (len = blocks + 1).
     pub block_body_start: Vec<u32>,
-    /// Every sphere's centre and radius `[x, y, z, r]`, copied from the kinematics at the
-    /// start of a pass: phase 1 reads a third of the bytes it would read there.
-    centres: Vec<Centre>,
     /// For each target block, where its cross shares lie: `incoming[incoming_start[t] ..
     /// incoming_start[t + 1]]` = (source block, first, end) in `grouped`, by source block.
     incoming_start: Vec<u32>,
     incoming: Vec<(u32, u32, u32)>,
 }
-
-/// A sphere's centre and radius `[x, y, z, r]` (m), on a 32-byte boundary so that one vector
-/// load reads it.
-#[derive(Clone, Copy, Debug, Default)]
-#[repr(C, align(32))]
-struct Centre([f64; 4]);
 
 impl SphereSums {
     /// Partner shares that crossed a block boundary in the last pass.
@@ -809,7 +800,6 @@ fn kernel() -> Kernel {
 /// whose state changed updates `touch`, and one that came apart forgets its history (`xis`).
 /// The test is `(dx² + dy²) + dz² < (ra + rb)²`, the same operations whichever variant runs.
 fn scan_plain(
-    centres: &[Centre],
     kin: &[SphereKin],
     partner: &[u32],
     first: usize,
@@ -823,7 +813,6 @@ fn scan_plain(
         // AVX2 (AVX-512F processors have it too).
         return unsafe {
             scan_plain_avx2(
-                centres,
                 kin,
                 partner,
                 first,
@@ -834,7 +823,6 @@ fn scan_plain(
         };
     }
     scan_plain_scalar(
-        centres,
         kin,
         partner,
         first,
@@ -850,7 +838,6 @@ fn scan_plain(
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn scan_plain_scalar(
-    centres: &[Centre],
     kin: &[SphereKin],
     partner: &[u32],
     first: usize,
@@ -862,12 +849,11 @@ fn scan_plain_scalar(
 ) -> usize {
     for m in from..own.len() {
         if let Some(&p) = partner.get(first + m + PREFETCH_AHEAD) {
-            prefetch(&centres[p as usize]);
             prefetch(&kin[p as usize]);
         }
-        let (a, b) = (&centres[own[m] as usize].0, &centres[par[m] as usize].0);
-        let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
-        let rsum = a[3] + b[3];
+        let (a, b) = (&kin[own[m] as usize], &kin[par[m] as usize]);
+        let (dx, dy, dz) = (a.pos.x - b.pos.x, a.pos.y - b.pos.y, a.pos.z - b.pos.z);
+        let rsum = a.radius + b.radius;
         let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
         touching[count] = (first + m) as u32;
         count += hit as usize;
@@ -886,7 +872,6 @@ fn scan_plain_scalar(
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn scan_plain_avx2(
-    centres: &[Centre],
     kin: &[SphereKin],
     partner: &[u32],
     first: usize,
@@ -909,9 +894,9 @@ fn scan_plain_avx2(
         }
         t
     };
-    let load = |c: &Centre| {
-        // SAFETY: `c` is 32 bytes on a 32-byte boundary.
-        unsafe { _mm256_load_pd(c.0.as_ptr()) }
+    let load = |k: &SphereKin| {
+        // SAFETY: pos and radius are the record's first 32 bytes (repr(C), asserted above).
+        unsafe { _mm256_loadu_pd((k as *const SphereKin).cast::<f64>()) }
     };
     // Flips the radius's sign, so that a − b' = (dx, dy, dz, ra + rb).
     let flip = _mm256_set_pd(-0.0, 0.0, 0.0, 0.0);
@@ -944,14 +929,13 @@ fn scan_plain_avx2(
         if let Some(ahead) = partner.get(first + m + PREFETCH_AHEAD..first + m + PREFETCH_AHEAD + 4)
         {
             for &p in ahead {
-                prefetch(&centres[p as usize]);
                 prefetch(&kin[p as usize]);
             }
         }
         let (o4, p4) = (&own[m..m + 4], &par[m..m + 4]);
         let sq = |l: usize| {
-            let a = load(&centres[o4[l] as usize]);
-            let b = _mm256_xor_pd(load(&centres[p4[l] as usize]), flip);
+            let a = load(&kin[o4[l] as usize]);
+            let b = _mm256_xor_pd(load(&kin[p4[l] as usize]), flip);
             let d = _mm256_sub_pd(a, b);
             _mm256_mul_pd(d, d)
         };
@@ -988,7 +972,6 @@ fn scan_plain_avx2(
         m += 4;
     }
     scan_plain_scalar(
-        centres,
         kin,
         partner,
         first,
@@ -1005,16 +988,6 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
     let n = inp.kin.len();
     sums.force.resize(n, Vec3::zeros());
     sums.torque.resize(n, Vec3::zeros());
-    sums.centres.resize(n, Centre::default());
-    sums.centres
-        .par_chunks_mut(BLOCK)
-        .zip(inp.kin.par_chunks(BLOCK))
-        .for_each(|(c, k)| {
-            for (c, k) in c.iter_mut().zip(k) {
-                *c = Centre([k.pos.x, k.pos.y, k.pos.z, k.radius]);
-            }
-        });
-    let centres = &sums.centres;
     let blocks = sums.block_count();
     let block_start = &sums.block_start;
     let start = &lists.start;
@@ -1069,7 +1042,7 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
             let count = if plain {
                 let part = (&owner[run..end], &partner[run..end]);
                 let state = (&mut touch[run - ps..end - ps], &mut xis[run - ps..end - ps]);
-                scan_plain(centres, kin, partner, run, part, state, touching)
+                scan_plain(kin, partner, run, part, state, touching)
             } else {
                 let mut count = 0usize;
                 for k in run..end {
@@ -1077,19 +1050,15 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                     // ahead (its centre for this phase, its kinematics for phase 2) so that its
                     // cache lines arrive while the pairs before it are checked.
                     if let Some(&p) = partner.get(k + PREFETCH_AHEAD) {
-                        prefetch(&centres[p as usize]);
                         prefetch(&kin[p as usize]);
                     }
                     if inp.asleep[owner[k] as usize] & inp.asleep[partner[k] as usize] != 0 {
                         // Two sleepers listed in case one wakes: nothing to evaluate yet.
                         continue;
                     }
-                    let (a, b) = (
-                        &centres[owner[k] as usize].0,
-                        &centres[partner[k] as usize].0,
-                    );
-                    let (dx, dy, dz) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);
-                    let rsum = a[3] + b[3];
+                    let (a, b) = (&kin[owner[k] as usize], &kin[partner[k] as usize]);
+                    let (dx, dy, dz) = (a.pos.x - b.pos.x, a.pos.y - b.pos.y, a.pos.z - b.pos.z);
+                    let rsum = a.radius + b.radius;
                     let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
                     touching[count] = k as u32;
                     count += hit as usize;
@@ -1107,7 +1076,7 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                             let overlap = rsum - (dx * dx + dy * dy + dz * dz).sqrt();
                             let fast =
                                 kin[awake].vel.norm_squared() > w.wake_speed_mps * w.wake_speed_mps;
-                            let deep = overlap > w.wake_overlap_fraction * a[3].min(b[3]);
+                            let deep = overlap > w.wake_overlap_fraction * a.radius.min(b.radius);
                             if fast || deep {
                                 scratch.wake.push(sleeper as u32);
                             }

@@ -1623,9 +1623,8 @@ impl World {
         let nb = self.bodies.len();
         let ns = self.spheres.len();
         nb * (11 * size_of::<Vec3>() + 3 * size_of::<f64>() + size_of::<UnitQuaternion<f64>>() + 16)
-            // per sphere: kinematics, force and torque sums and more, the force pass's copy
-            // of the centres and radii
-            + ns * (size_of::<SphereKin>() + 3 * size_of::<Vec3>() + 4 * size_of::<f64>() + 8)
+            // per sphere: kinematics, force and torque sums and more
+            + ns * (size_of::<SphereKin>() + 3 * size_of::<Vec3>() + 8)
             + self.lists.heap_bytes()
     }
 
