@@ -228,6 +228,29 @@ pub struct World {
     threads: usize,
 }
 
+/// Whether [`World::add_body`]'s checks all pass (without naming anything).
+fn body_input_ok(
+    clump: &ScaledClump,
+    material: MaterialId,
+    init: &BodyInit,
+    materials: usize,
+) -> bool {
+    let positive = |v: f64| v.is_finite() && v > 0.0;
+    let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
+    let q = init.orientation.quaternion();
+    (material as usize) < materials
+        && !clump.radii.is_empty()
+        && clump.radii.len() == clump.offsets.len()
+        && positive(clump.mass_kg)
+        && clump.principal_inertia_kg_m2.iter().all(|&i| positive(i))
+        && clump.radii.iter().all(|&r| positive(r))
+        && clump.offsets.iter().all(finite)
+        && finite(&init.position_m)
+        && finite(&init.velocity_mps)
+        && finite(&init.angular_velocity_radps)
+        && [q.w, q.i, q.j, q.k].iter().all(|c| c.is_finite())
+}
+
 /// The running maximum of how far spheres have moved past their rebuild trigger,
 /// `max(worst, |x − x_build| − clearance/2)` with `d2 = |x − x_build|²` (a NaN gives +∞). The
 /// square root is skipped when `d2` is clearly below `(worst + clearance/2)²`: the margin,
@@ -357,14 +380,13 @@ impl World {
         Ok(self.walls.len() - 1)
     }
 
-    /// Adds a rigid body built from `clump` (its mass already set by its density), with every
-    /// sphere of material `material`.
-    pub fn add_body(
-        &mut self,
+    /// The checks of [`World::add_body`], with an error naming the first bad parameter.
+    fn check_body_input(
+        &self,
         clump: &ScaledClump,
         material: MaterialId,
-        init: BodyInit,
-    ) -> DemResult<BodyId> {
+        init: &BodyInit,
+    ) -> DemResult<()> {
         let what = format!("body[{}]", self.bodies.len());
         self.check_material(material, &what)?;
         if clump.radii.is_empty() || clump.radii.len() != clump.offsets.len() {
@@ -392,6 +414,22 @@ impl World {
         let q = init.orientation.quaternion();
         for (c, v) in ["w", "i", "j", "k"].iter().zip([q.w, q.i, q.j, q.k]) {
             require_finite(format!("{what}.orientation.{c}"), v)?;
+        }
+        Ok(())
+    }
+
+    /// Adds a rigid body built from `clump` (its mass already set by its density), with every
+    /// sphere of material `material`.
+    pub fn add_body(
+        &mut self,
+        clump: &ScaledClump,
+        material: MaterialId,
+        init: BodyInit,
+    ) -> DemResult<BodyId> {
+        if !body_input_ok(clump, material, &init, self.materials.len()) {
+            // Only now name what is wrong (formatting every name for every body was most of
+            // the cost of adding a body).
+            self.check_body_input(clump, material, &init)?;
         }
         let orient = init.orientation * clump.body_to_template;
         let free = init.motion == Motion::Free;
