@@ -1,12 +1,12 @@
 //! The force pass: the contact law ([`super::contact::spring_dashpot`]) over every listed pair
 //! and sphere–wall pair, summed into per-sphere force and torque (about the sphere's centre).
 //!
-//! Spheres are processed in fixed blocks of about [`BLOCK`] consecutive indices (never
+//! Spheres are processed in fixed blocks of about [`block_spheres`] consecutive indices (never
 //! splitting a body), one rayon task per block. Inside a block the owner adds its share and,
 //! when the partner lies in the same block, the partner's share directly (sequentially, in list
 //! order); a partner in another block gets its share through the block's cross buffer (sorted
 //! by target sphere), which the target block applies in source-block order before it integrates
-//! ([`SphereSums::apply_cross`]). The order of every sum therefore depends on the block layout
+//! ([`CrossView::apply`]). The order of every sum therefore depends on the block layout
 //! alone, never on the thread count, and no per-pair force needs to be stored or gathered again.
 //! (Spheres are sorted along a Morton curve, so most partners share their owner's block.)
 //!
@@ -25,8 +25,14 @@ use super::neighbor::{ContactLists, WallSlot};
 use super::parallel::SharedMut;
 use super::wall::Wall;
 
-/// Spheres per block of the force pass (fixes the summation order; see the module docs).
-pub const BLOCK: usize = 1024;
+/// Spheres per block of the force pass in a world of `spheres` spheres: a quarter of them,
+/// from 1 024 to 4 096. The layout fixes the summation order (see the module docs), so it
+/// depends on the sphere count alone, never on the thread count. Larger blocks send fewer
+/// shares across blocks (benchmark, 2 threads, medians of 5: 4 096-sphere blocks 8 % faster
+/// than 1 024 at 50 000 spheres); the lower bound keeps small worlds in enough tasks.
+pub fn block_spheres(spheres: usize) -> usize {
+    (spheres / 4).clamp(1024, 4096)
+}
 
 /// Pairs per run of the two phases of a block (see [`contact_pass`]): small enough that a
 /// run's partners stay in the first-level cache between the phases.
@@ -205,16 +211,17 @@ impl SphereSums {
         // Now incoming_start[t] is the start of target t's shares, incoming_start[t + 1] its end.
     }
 
-    /// Splits bodies into blocks of about [`BLOCK`] spheres; `sphere_start` is the bodies'
-    /// first-sphere table.
+    /// Splits bodies into blocks of about [`block_spheres`] spheres; `sphere_start` is the
+    /// bodies' first-sphere table.
     pub fn set_blocks(&mut self, sphere_start: &[u32]) {
+        let block = block_spheres(sphere_start.last().map_or(0, |&n| n as usize)) as u32;
         self.block_start.clear();
         self.block_body_start.clear();
         self.block_start.push(0);
         self.block_body_start.push(0);
         let nb = sphere_start.len().saturating_sub(1);
         for b in 0..nb {
-            if sphere_start[b + 1] - *self.block_start.last().unwrap() >= BLOCK as u32
+            if sphere_start[b + 1] - *self.block_start.last().unwrap() >= block
                 || b + 1 == nb
             {
                 self.block_start.push(sphere_start[b + 1]);
