@@ -38,7 +38,7 @@ pub fn block_spheres(spheres: usize) -> usize {
 /// run's partners stay in the first-level cache between the phases.
 const PAIR_RUN: usize = 256;
 
-/// How many pairs ahead phase 1 prefetches a partner's centre and kinematics.
+/// How many pairs ahead phase 1 prefetches a partner's kinematics record.
 const PREFETCH_AHEAD: usize = 12;
 
 /// Asks for the cache lines of `v` (a hint; no effect on results).
@@ -221,9 +221,7 @@ impl SphereSums {
         self.block_body_start.push(0);
         let nb = sphere_start.len().saturating_sub(1);
         for b in 0..nb {
-            if sphere_start[b + 1] - *self.block_start.last().unwrap() >= block
-                || b + 1 == nb
-            {
+            if sphere_start[b + 1] - *self.block_start.last().unwrap() >= block || b + 1 == nb {
                 self.block_start.push(sphere_start[b + 1]);
                 self.block_body_start.push(b as u32 + 1);
             }
@@ -818,16 +816,7 @@ fn scan_plain(
     if kernel() != Kernel::Portable {
         // SAFETY: every kernel but the portable one was chosen because the processor has
         // AVX2 (AVX-512F processors have it too).
-        return unsafe {
-            scan_plain_avx2(
-                kin,
-                partner,
-                first,
-                (own, par),
-                (touch, xis),
-                touching,
-            )
-        };
+        return unsafe { scan_plain_avx2(kin, partner, first, (own, par), (touch, xis), touching) };
     }
     scan_plain_scalar(
         kin,
@@ -874,8 +863,9 @@ fn scan_plain_scalar(
     count
 }
 
-/// [`scan_plain`] four pairs at a time: each centre is one 32-byte load, the four squared
-/// differences are transposed into components and summed in the scalar order.
+/// [`scan_plain`] four pairs at a time: a sphere's centre and radius are one 32-byte load from
+/// its record, the four squared differences are transposed into components and summed in the
+/// scalar order, and the hits' indices are packed with one byte shuffle.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn scan_plain_avx2(
@@ -1054,8 +1044,8 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                 let mut count = 0usize;
                 for k in run..end {
                     // The partners are scattered over the sphere arrays: fetch one a few pairs
-                    // ahead (its centre for this phase, its kinematics for phase 2) so that its
-                    // cache lines arrive while the pairs before it are checked.
+                    // ahead (its record, read by both phases) so that its cache lines arrive
+                    // while the pairs before it are checked.
                     if let Some(&p) = partner.get(k + PREFETCH_AHEAD) {
                         prefetch(&kin[p as usize]);
                     }
