@@ -25,13 +25,14 @@ use super::neighbor::{ContactLists, WallSlot};
 use super::parallel::SharedMut;
 use super::wall::Wall;
 
-/// Spheres per block of the force pass in a world of `spheres` spheres: a quarter of them,
+/// Spheres per block of the force pass in a world of `spheres` spheres: an eighth of them,
 /// from 1 024 to 4 096. The layout fixes the summation order (see the module docs), so it
 /// depends on the sphere count alone, never on the thread count. Larger blocks send fewer
-/// shares across blocks (benchmark, 2 threads, medians of 5: 4 096-sphere blocks 8 % faster
-/// than 1 024 at 50 000 spheres); the lower bound keeps small worlds in enough tasks.
+/// shares across blocks (benchmark at 50 000 spheres and 2 threads, alternated, medians of 9:
+/// 2.47e7 sphere-steps/s with 4 096-sphere blocks against 2.31e7 with 1 024); up to 32 768
+/// spheres there are at least eight blocks, so that two threads stay balanced.
 pub fn block_spheres(spheres: usize) -> usize {
-    (spheres / 4).clamp(1024, 4096)
+    (spheres / 8).clamp(1024, 4096)
 }
 
 /// Pairs per run of the two phases of a block (see [`contact_pass`]): small enough that a
