@@ -358,14 +358,9 @@ fn column_gather<const N: usize>(
     )
 }
 
-/// Phase 2's gather with AVX2 for 4 or 8 lanes (`$n`), the same values as [`column_gather`]:
-/// each sphere record is read as three 32-byte rows and transposed in registers (instead of 11
-/// scalar loads and inserts per lane and side), each history's x and y as one 16-byte load. A
-/// closure expression, written inside the AVX2 kernels so that it inherits their target
-/// feature and is inlined there.
+// The row loads of [`avx2_gather`] and of phase 1 rely on this layout.
 #[cfg(target_arch = "x86_64")]
 const _: () = {
-    // The row loads below rely on this layout.
     use std::mem::{offset_of, size_of};
     assert!(size_of::<SphereKin>() == 88);
     assert!(offset_of!(SphereKin, radius) == 24 && offset_of!(SphereKin, vel) == 32);
@@ -373,6 +368,11 @@ const _: () = {
     assert!(size_of::<Vec3>() == 24);
 };
 
+/// Phase 2's gather with AVX2 for 4 or 8 lanes (`$n`), the same values as [`column_gather`]:
+/// each sphere record is read as three 32-byte rows and transposed in registers (instead of 11
+/// scalar loads and inserts per lane and side), each history's x and y as one 16-byte load. A
+/// closure expression, written inside the AVX2 kernels so that it inherits their target
+/// feature and is inlined there.
 #[cfg(target_arch = "x86_64")]
 macro_rules! avx2_gather {
     ($n:literal) => {
@@ -831,6 +831,14 @@ fn scan_plain(
     )
 }
 
+/// Phase 1's test of two spheres: the squared distance of their centres,
+/// `(dx² + dy²) + dz²`, and the sum of their radii.
+#[inline(always)]
+fn separation(a: &SphereKin, b: &SphereKin) -> (f64, f64) {
+    let (dx, dy, dz) = (a.pos.x - b.pos.x, a.pos.y - b.pos.y, a.pos.z - b.pos.z);
+    (dx * dx + dy * dy + dz * dz, a.radius + b.radius)
+}
+
 /// [`scan_plain`] one pair at a time, from pair `from` of the run on, `count` already found.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -848,10 +856,8 @@ fn scan_plain_scalar(
         if let Some(&p) = partner.get(first + m + PREFETCH_AHEAD) {
             prefetch(&kin[p as usize]);
         }
-        let (a, b) = (&kin[own[m] as usize], &kin[par[m] as usize]);
-        let (dx, dy, dz) = (a.pos.x - b.pos.x, a.pos.y - b.pos.y, a.pos.z - b.pos.z);
-        let rsum = a.radius + b.radius;
-        let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
+        let (dist2, rsum) = separation(&kin[own[m] as usize], &kin[par[m] as usize]);
+        let hit = dist2 < rsum * rsum;
         touching[count] = (first + m) as u32;
         count += hit as usize;
         if hit as u8 != touch[m] {
@@ -1055,9 +1061,8 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                         continue;
                     }
                     let (a, b) = (&kin[owner[k] as usize], &kin[partner[k] as usize]);
-                    let (dx, dy, dz) = (a.pos.x - b.pos.x, a.pos.y - b.pos.y, a.pos.z - b.pos.z);
-                    let rsum = a.radius + b.radius;
-                    let hit = dx * dx + dy * dy + dz * dz < rsum * rsum;
+                    let (dist2, rsum) = separation(a, b);
+                    let hit = dist2 < rsum * rsum;
                     touching[count] = k as u32;
                     count += hit as usize;
                     if let (true, Some(c)) = (hit, inp.contact_count) {
@@ -1071,7 +1076,7 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                             // An awake sphere touching a sleeping one: wake it if it comes fast or
                             // pushes deep.
                             let (awake, sleeper) = if inp.asleep[i] == 0 { (i, j) } else { (j, i) };
-                            let overlap = rsum - (dx * dx + dy * dy + dz * dz).sqrt();
+                            let overlap = rsum - dist2.sqrt();
                             let fast =
                                 kin[awake].vel.norm_squared() > w.wake_speed_mps * w.wake_speed_mps;
                             let deep = overlap > w.wake_overlap_fraction * a.radius.min(b.radius);
