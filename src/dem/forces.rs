@@ -159,14 +159,67 @@ struct WallTouch {
     overlap_m: f64,
 }
 
+/// One sphere's totals of contact forces (N) and of their torques about its centre (N·m), in
+/// one 64-byte line: x, y, z and a zero pad each, so that a contact's share is added with one
+/// 4-wide addition per vector (the pad adds zeros; x, y, z get the same additions as three
+/// scalar ones).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C, align(64))]
+pub struct SphereSum {
+    force: [f64; 4],
+    torque: [f64; 4],
+}
+
+impl SphereSum {
+    /// Total contact force, N.
+    #[inline(always)]
+    pub fn force(&self) -> Vec3 {
+        Vec3::new(self.force[0], self.force[1], self.force[2])
+    }
+
+    /// Total torque about the sphere centre, N·m.
+    #[inline(always)]
+    pub fn torque(&self) -> Vec3 {
+        Vec3::new(self.torque[0], self.torque[1], self.torque[2])
+    }
+
+    /// Adds a share given as padded rows (`[x, y, z, 0]`).
+    #[inline(always)]
+    fn add_rows(&mut self, force: &[f64; 4], torque: &[f64; 4]) {
+        for c in 0..4 {
+            self.force[c] += force[c];
+            self.torque[c] += torque[c];
+        }
+    }
+
+    /// Subtracts a share given as padded rows.
+    #[inline(always)]
+    fn sub_rows(&mut self, force: &[f64; 4], torque: &[f64; 4]) {
+        for c in 0..4 {
+            self.force[c] -= force[c];
+            self.torque[c] -= torque[c];
+        }
+    }
+
+    /// Adds a share.
+    #[inline(always)]
+    fn add(&mut self, force: &Vec3, torque: &Vec3) {
+        self.add_rows(&pad(force), &pad(torque));
+    }
+}
+
+/// `[x, y, z, 0]`.
+#[inline(always)]
+fn pad(v: &Vec3) -> [f64; 4] {
+    [v.x, v.y, v.z, 0.0]
+}
+
 /// Per-sphere totals of contact forces and of their torques about the sphere centre, plus the
 /// reusable per-block buffers.
 #[derive(Clone, Debug, Default)]
 pub struct SphereSums {
-    /// N.
-    pub force: Vec<Vec3>,
-    /// N·m, about the sphere centre.
-    pub torque: Vec<Vec3>,
+    /// Per sphere.
+    pub sums: Vec<SphereSum>,
     blocks: Vec<BlockScratch>,
     /// First sphere of each block (len = blocks + 1).
     pub block_start: Vec<u32>,
@@ -255,10 +308,9 @@ impl SphereSums {
     }
 
     /// The per-sphere sums (mutable) and a view of the cross buffers, for the body pass.
-    pub fn split(&mut self) -> (&mut [Vec3], &mut [Vec3], CrossView<'_>) {
+    pub fn split(&mut self) -> (&mut [SphereSum], CrossView<'_>) {
         (
-            &mut self.force,
-            &mut self.torque,
+            &mut self.sums,
             CrossView {
                 blocks: &self.blocks,
                 block_start: &self.block_start,
@@ -297,16 +349,14 @@ impl CrossView<'_> {
 
     /// Adds the shares other blocks computed for the spheres of block `t` to that block's sums
     /// (`force`, `torque`: the block's slices), in source-block order.
-    pub fn apply(&self, t: usize, force: &mut [Vec3], torque: &mut [Vec3]) {
+    pub fn apply(&self, t: usize, sums: &mut [SphereSum]) {
         let lo = self.block_start[t];
         let Some(range) = self.incoming_start.get(t..t + 2) else {
             return;
         };
         for &(src, first, end) in &self.incoming[range[0] as usize..range[1] as usize] {
             for e in &self.blocks[src as usize].grouped[first as usize..end as usize] {
-                let s = (e.sphere - lo) as usize;
-                force[s] += e.force;
-                torque[s] += e.torque;
+                sums[(e.sphere - lo) as usize].add(&e.force, &e.torque);
             }
         }
     }
@@ -447,6 +497,54 @@ macro_rules! avx2_gather {
     };
 }
 
+/// Phase 2's results for a group: force on the owner, torque on the owner, torque on the
+/// partner, updated history, each lane one contact.
+type Results<const N: usize> = [V3<Lanes<N>>; 4];
+
+/// Each lane's results as padded rows `[x, y, z, 0]` (so that a sum takes a share with one
+/// 4-wide addition per vector).
+type Rows<const N: usize> = [[[f64; 4]; 4]; N];
+
+/// Phase 2's results as rows, column by column (any width, any processor).
+#[inline(always)]
+fn column_rows<const N: usize>(out: &Results<N>) -> Rows<N> {
+    std::array::from_fn(|l| out.map(|c| [c.x.0[l], c.y.0[l], c.z.0[l], 0.0]))
+}
+
+/// [`column_rows`] with AVX2: four lanes' `x`, `y`, `z` (and a zero) transposed at a time,
+/// eight shuffles for four rows. A closure expression like [`avx2_gather`], for the same reason.
+#[cfg(target_arch = "x86_64")]
+macro_rules! avx2_rows {
+    ($n:literal) => {
+        |out: &Results<$n>| -> Rows<$n> {
+            use std::arch::x86_64::*;
+            // The results leave the law through memory: left to itself the compiler folds
+            // the transposes into the law and computes its last steps lane by lane (measured:
+            // 40 % more instructions in phase 2).
+            let out = std::hint::black_box(*out);
+            // SAFETY: plain loads of 4 of a lane array's $n f64, and a bit cast of a 4-lane
+            // vector to its 4 f64.
+            let quarter =
+                |c: &Lanes<$n>, h: usize| unsafe { _mm256_loadu_pd(c.0.as_ptr().add(4 * h)) };
+            let row = |r: __m256d| unsafe { std::mem::transmute::<__m256d, [f64; 4]>(r) };
+            let mut rows = [[[0.0; 4]; 4]; $n];
+            for h in 0..$n / 4 {
+                for (c, v) in out.iter().enumerate() {
+                    let (r0, r1) = (quarter(&v.x, h), quarter(&v.y, h));
+                    let (r2, r3) = (quarter(&v.z, h), _mm256_setzero_pd());
+                    let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
+                    let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
+                    rows[4 * h][c] = row(_mm256_permute2f128_pd::<0x20>(t0, t2));
+                    rows[4 * h + 1][c] = row(_mm256_permute2f128_pd::<0x20>(t1, t3));
+                    rows[4 * h + 2][c] = row(_mm256_permute2f128_pd::<0x31>(t0, t2));
+                    rows[4 * h + 3][c] = row(_mm256_permute2f128_pd::<0x31>(t1, t3));
+                }
+            }
+            rows
+        }
+    };
+}
+
 /// One sphere's kinematics in lane form.
 #[derive(Clone, Copy)]
 struct KinLanes<T> {
@@ -505,11 +603,11 @@ fn touching_pairs_lanes<const N: usize>(
     xis: &mut [Vec3],
     ps: usize,
     (lo, hi): (usize, usize),
-    bf: &mut [Vec3],
-    bt: &mut [Vec3],
+    sums: &mut [SphereSum],
     cross: &mut Vec<CrossEntry>,
     inp: &ForceInput,
     gather: impl Fn(&[SphereKin], &[Vec3], &[(usize, usize, usize); N]) -> Gathered<N>,
+    rows: impl Fn(&Results<N>) -> Rows<N>,
 ) {
     let kin = inp.kin;
     // One material pair for every contact (the common case): broadcast its parameters.
@@ -553,23 +651,20 @@ fn touching_pairs_lanes<const N: usize>(
                 (c(0), c(1), c(2), c(3), c(4))
             }
         };
-        let [f, ta, tb, xn] = sphere_pair(&a, &b, xi, coef, Lanes::splat(inp.dt_s), inp.law);
-        for (l, &k) in group.iter().enumerate() {
-            let k = k as usize;
-            let (i, j) = (owner[k] as usize, partner[k] as usize);
-            let get = |v: &V3<Lanes<N>>| Vec3::new(v.x.0[l], v.y.0[l], v.z.0[l]);
-            let (fl, tal, tbl) = (get(&f), get(&ta), get(&tb));
-            xis[k - ps] = get(&xn);
-            bf[i - lo] += fl;
-            bt[i - lo] += tal;
+        let out = sphere_pair(&a, &b, xi, coef, Lanes::splat(inp.dt_s), inp.law);
+        // One contact after the other: force and torque on the owner, on the partner (or its
+        // cross share), the history.
+        let lane_rows = rows(&out);
+        for (&(i, j, k), [f, ta, tb, xn]) in idx.iter().zip(&lane_rows).take(group.len()) {
+            xis[k] = Vec3::new(xn[0], xn[1], xn[2]);
+            sums[i - lo].add_rows(f, ta);
             if (lo..hi).contains(&j) {
-                bf[j - lo] -= fl;
-                bt[j - lo] -= tbl;
+                sums[j - lo].sub_rows(f, tb);
             } else {
                 cross.push(CrossEntry {
                     sphere: j as u32,
-                    force: -fl,
-                    torque: -tbl,
+                    force: -Vec3::new(f[0], f[1], f[2]),
+                    torque: -Vec3::new(tb[0], tb[1], tb[2]),
                 });
             }
         }
@@ -584,8 +679,7 @@ fn wall_contacts_lanes<const N: usize>(
     touch: &[WallTouch],
     slots: &mut [WallSlot],
     lo: usize,
-    bf: &mut [Vec3],
-    bt: &mut [Vec3],
+    bs: &mut [SphereSum],
     inp: &ForceInput,
 ) {
     let kin = inp.kin;
@@ -652,9 +746,7 @@ fn wall_contacts_lanes<const N: usize>(
             let get = |v: &V3<Lanes<N>>| Vec3::new(v.x.0[l], v.y.0[l], v.z.0[l]);
             let slot = &mut slots[t.slot as usize];
             (slot.xi, slot.force) = (get(&xn), get(&f));
-            let i = slot.sphere as usize - lo;
-            bf[i] += slot.force;
-            bt[i] += get(&tq);
+            bs[slot.sphere as usize - lo].add(&slot.force, &get(&tq));
         }
     }
 }
@@ -664,8 +756,7 @@ fn wall_contacts(
     touch: &[WallTouch],
     slots: &mut [WallSlot],
     lo: usize,
-    bf: &mut [Vec3],
-    bt: &mut [Vec3],
+    bs: &mut [SphereSum],
     inp: &ForceInput,
 ) {
     #[cfg(target_arch = "x86_64")]
@@ -678,11 +769,10 @@ fn wall_contacts(
                     t: &[WallTouch],
                     s: &mut [WallSlot],
                     lo: usize,
-                    bf: &mut [Vec3],
-                    bt: &mut [Vec3],
+                    bs: &mut [SphereSum],
                     inp: &ForceInput,
                 ) {
-                    wall_contacts_lanes::<8>(t, s, lo, bf, bt, inp)
+                    wall_contacts_lanes::<8>(t, s, lo, bs, inp)
                 }
             };
         }
@@ -690,13 +780,13 @@ fn wall_contacts(
         with_feature!(avx2, "avx2");
         match kernel() {
             // SAFETY: `kernel` chose it because the processor supports AVX-512F.
-            Kernel::Avx512 => return unsafe { avx512(touch, slots, lo, bf, bt, inp) },
+            Kernel::Avx512 => return unsafe { avx512(touch, slots, lo, bs, inp) },
             // SAFETY: `kernel` chose it because the processor supports AVX2.
-            Kernel::Avx2 => return unsafe { avx2(touch, slots, lo, bf, bt, inp) },
+            Kernel::Avx2 => return unsafe { avx2(touch, slots, lo, bs, inp) },
             Kernel::Portable => {}
         }
     }
-    wall_contacts_lanes::<2>(touch, slots, lo, bf, bt, inp)
+    wall_contacts_lanes::<2>(touch, slots, lo, bs, inp)
 }
 
 macro_rules! lanes_with_feature {
@@ -711,14 +801,13 @@ macro_rules! lanes_with_feature {
             xis: &mut [Vec3],
             ps: usize,
             block: (usize, usize),
-            bf: &mut [Vec3],
-            bt: &mut [Vec3],
+            bs: &mut [SphereSum],
             cross: &mut Vec<CrossEntry>,
             inp: &ForceInput,
         ) {
-            let gather = avx2_gather!($n);
+            let (gather, rows) = (avx2_gather!($n), avx2_rows!($n));
             touching_pairs_lanes::<$n>(
-                touching, owner, partner, xis, ps, block, bf, bt, cross, inp, gather,
+                touching, owner, partner, xis, ps, block, bs, cross, inp, gather, rows,
             )
         }
     };
@@ -738,8 +827,7 @@ fn touching_pairs(
     xis: &mut [Vec3],
     ps: usize,
     block: (usize, usize),
-    bf: &mut [Vec3],
-    bt: &mut [Vec3],
+    bs: &mut [SphereSum],
     cross: &mut Vec<CrossEntry>,
     inp: &ForceInput,
 ) {
@@ -747,12 +835,12 @@ fn touching_pairs(
         // SAFETY: `kernel` chose it because the processor supports AVX-512F.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 => unsafe {
-            touching_pairs_avx512(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+            touching_pairs_avx512(touching, owner, partner, xis, ps, block, bs, cross, inp)
         },
         // SAFETY: `kernel` chose it because the processor supports AVX2.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2 => unsafe {
-            touching_pairs_avx2(touching, owner, partner, xis, ps, block, bf, bt, cross, inp)
+            touching_pairs_avx2(touching, owner, partner, xis, ps, block, bs, cross, inp)
         },
         Kernel::Portable => touching_pairs_lanes::<2>(
             touching,
@@ -761,11 +849,11 @@ fn touching_pairs(
             xis,
             ps,
             block,
-            bf,
-            bt,
+            bs,
             cross,
             inp,
             column_gather,
+            column_rows,
         ),
     }
 }
@@ -990,8 +1078,7 @@ fn scan_plain_avx2(
 /// Evaluates every listed sphere pair and sphere–wall pair into `sums`.
 pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &ForceInput) {
     let n = inp.kin.len();
-    sums.force.resize(n, Vec3::zeros());
-    sums.torque.resize(n, Vec3::zeros());
+    sums.sums.resize(n, SphereSum::default());
     let blocks = sums.block_count();
     let block_start = &sums.block_start;
     let start = &lists.start;
@@ -1001,8 +1088,7 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
     let touch_all = SharedMut::new(&mut lists.pairs.touching);
     let xi_all = SharedMut::new(&mut lists.pairs.xi);
     let wall_slots = SharedMut::new(&mut lists.wall_slots);
-    let sum_f = SharedMut::new(&mut sums.force);
-    let sum_t = SharedMut::new(&mut sums.torque);
+    let sum_all = SharedMut::new(&mut sums.sums);
     let kin = inp.kin;
     let block_task = |blk: usize, scratch: &mut BlockScratch| {
         let (lo, hi) = (block_start[blk] as usize, block_start[blk + 1] as usize);
@@ -1020,17 +1106,15 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
         }
         // SAFETY: block `blk` alone touches the sums of spheres lo..hi, the pairs they own
         // (ps..pe) and their wall contacts.
-        let (bf, bt, xis, touch) = unsafe {
+        let (bs, xis, touch) = unsafe {
             (
-                sum_f.slice(lo..hi),
-                sum_t.slice(lo..hi),
+                sum_all.slice(lo..hi),
                 xi_all.slice(ps..pe),
                 touch_all.slice(ps..pe),
             )
         };
         let walls = unsafe { wall_slots.slice(wall_start[lo] as usize..wall_start[hi] as usize) };
-        bf.fill(Vec3::zeros());
-        bt.fill(Vec3::zeros());
+        bs.fill(SphereSum::default());
         // The block's pairs in runs of [`PAIR_RUN`], each run in two phases, so that the
         // partners phase 1 fetched are still in the nearest cache when phase 2 evaluates them.
         // Phase 1, one flat loop over the run's pairs: which pairs touch (compacted into
@@ -1102,8 +1186,7 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                 xis,
                 ps,
                 (lo, hi),
-                bf,
-                bt,
+                bs,
                 &mut scratch.cross,
                 inp,
             );
@@ -1133,7 +1216,7 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
                 c[i].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
         }
-        wall_contacts(wall_touch, walls, lo, bf, bt, inp);
+        wall_contacts(wall_touch, walls, lo, bs, inp);
         // Partners mostly lie in this block's successors: walk forward (or back) from here.
         scratch.group_cross(|sphere| {
             let mut t = blk;
@@ -1157,4 +1240,153 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
             .for_each(|(blk, c)| block_task(blk, c));
     }
     sums.index_cross();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::material::Material;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// Phase 2 as the processor runs it (AVX2 or AVX-512: rows gathered and results
+    /// transposed) against the portable variant (two lanes, column by column): the same bits
+    /// for every sum, history and cross share, on random touching pairs with partners inside
+    /// and outside the block, groups of every length, one material and two.
+    #[test]
+    fn vector_phase_two_matches_portable() {
+        if kernel() == Kernel::Portable {
+            eprintln!("no AVX2 here: only the portable phase 2 exists to test");
+            return;
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        // A jittered 4 x 4 x 3 lattice of spheres that overlap their neighbours.
+        let mut kin = Vec::new();
+        for i in 0..48 {
+            let (x, y, z) = ((i % 4) as f64, ((i / 4) % 4) as f64, (i / 16) as f64);
+            let mut v = || Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+            let pos = Vec3::new(x, y, z) * 1.9e-3 + v() * 2e-4;
+            kin.push(SphereKin {
+                pos,
+                radius: 1e-3 + 1e-4 * v().x,
+                vel: v() * 0.3,
+                omega: v() * 40.0,
+                inv_mass: if i % 11 == 5 {
+                    0.0
+                } else {
+                    1e5 * (1.0 + v().y)
+                },
+            });
+        }
+        let (mut owner, mut partner) = (Vec::new(), Vec::new());
+        for i in 0..kin.len() {
+            for j in i + 1..kin.len() {
+                let (d2, r) = separation(&kin[i], &kin[j]);
+                if d2 < r * r && i < 30 {
+                    owner.push(i as u32);
+                    partner.push(j as u32);
+                }
+            }
+        }
+        assert!(owner.len() > 60, "{} pairs", owner.len());
+        let xis0: Vec<Vec3> = (0..owner.len())
+            .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()) * 1e-5)
+            .collect();
+        let material = |name: &str, kn: f64, mu: f64| Material {
+            name: name.into(),
+            density_kg_per_m3: 2770.0,
+            normal_stiffness_n_per_m: kn,
+            tangential_stiffness_n_per_m: 0.8 * kn,
+            friction_coefficient: mu,
+            normal_damping_ratio: 0.7,
+            tangential_damping_ratio: 0.3,
+        };
+        for materials_used in [1, 2] {
+            let mut materials = MaterialTable::default();
+            materials.add(material("a", 1e5, 0.3)).unwrap();
+            materials.add(material("b", 4e5, 0.5)).unwrap();
+            let ids: Vec<MaterialId> = (0..kin.len())
+                .map(|i| (i % materials_used) as MaterialId)
+                .collect();
+            let materials = if materials_used == 1 {
+                let mut one = MaterialTable::default();
+                one.add(material("a", 1e5, 0.3)).unwrap();
+                one
+            } else {
+                materials
+            };
+            for law in [NormalDashpot::NoTension, NormalDashpot::Tensile] {
+                let inp = ForceInput {
+                    kin: &kin,
+                    material: &ids,
+                    materials: &materials,
+                    walls: &[],
+                    dt_s: 2e-6,
+                    law,
+                    asleep: &[],
+                    any_asleep: false,
+                    awake_block: &[],
+                    wake: None,
+                    contact_count: None,
+                };
+                for len in [1, 3, 8, 9, 17, owner.len()] {
+                    let touching: Vec<u32> = (0..len as u32).collect();
+                    let run = |vector: bool| {
+                        let (mut xis, mut cross) = (xis0.clone(), Vec::new());
+                        let mut sums = vec![SphereSum::default(); 30];
+                        let args = (&touching[..], &owner[..], &partner[..]);
+                        if vector {
+                            // SAFETY: `kernel` found AVX2 (AVX-512F machines have it too).
+                            #[cfg(target_arch = "x86_64")]
+                            unsafe {
+                                touching_pairs_avx2(
+                                    args.0,
+                                    args.1,
+                                    args.2,
+                                    &mut xis,
+                                    0,
+                                    (0, 30),
+                                    &mut sums,
+                                    &mut cross,
+                                    &inp,
+                                )
+                            };
+                        } else {
+                            touching_pairs_lanes::<2>(
+                                args.0,
+                                args.1,
+                                args.2,
+                                &mut xis,
+                                0,
+                                (0, 30),
+                                &mut sums,
+                                &mut cross,
+                                &inp,
+                                column_gather,
+                                column_rows,
+                            );
+                        }
+                        let bits = |v: &Vec3| v.map(f64::to_bits);
+                        let sums: Vec<_> = sums
+                            .iter()
+                            .map(|s| (bits(&s.force()), bits(&s.torque())))
+                            .collect();
+                        let cross: Vec<_> = cross
+                            .iter()
+                            .map(|e| (e.sphere, bits(&e.force), bits(&e.torque)))
+                            .collect();
+                        (sums, xis.iter().map(bits).collect::<Vec<_>>(), cross)
+                    };
+                    let (vector, portable) = (run(true), run(false));
+                    if len == owner.len() {
+                        assert!(!portable.2.is_empty(), "no cross shares tested");
+                    }
+                    assert_eq!(
+                        vector, portable,
+                        "{materials_used} material(s), {law:?}, {len} pairs"
+                    );
+                }
+            }
+        }
+    }
 }

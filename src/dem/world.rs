@@ -28,7 +28,7 @@ use super::body::{Bodies, BodyId, BodyInit, Motion, SphereKin, Spheres};
 use super::bond::{BondParams, Bonds, bond_pass};
 use super::contact::NormalDashpot;
 use super::error::{DemError, DemResult, require_finite, require_finite_vec, require_positive};
-use super::forces::{ForceInput, SphereSums, contact_pass};
+use super::forces::{ForceInput, SphereSum, SphereSums, contact_pass};
 use super::integrate::{
     angular_speed_squared, angular_velocity, free_rotation_lanes, prescribed_rotation,
     rotational_energy,
@@ -1008,9 +1008,8 @@ impl World {
         let bad = AtomicBool::new(false);
         let bd = &mut self.bodies;
         let sp = &mut self.spheres;
-        let (sum_force, sum_torque, cross) = self.sums.split();
-        let sum_f = SharedMut::new(sum_force);
-        let sum_t = SharedMut::new(sum_torque);
+        let (sums, cross) = self.sums.split();
+        let sums = SharedMut::new(sums);
         let pos_at_build = &self.pos_at_build;
         let clearance = &self.lists.clearance;
         let have_build = pos_at_build.len() == sp.len() && clearance.len() == sp.len();
@@ -1088,8 +1087,9 @@ impl World {
                     let s = range.start;
                     let k = kin.get(s);
                     let (f, tq) = if pass.gather {
+                        let sum = sums.get(s);
                         let (mut f, mut tq) =
-                            (applied[b] + g * mass[b] + *sum_f.get(s), *sum_t.get(s));
+                            (applied[b] + g * mass[b] + sum.force(), sum.torque());
                         if has_bonds {
                             f += bond_f[b];
                             tq += bond_t[b];
@@ -1151,10 +1151,11 @@ impl World {
                         tq += bond_t[b];
                     }
                     for s in range.clone() {
-                        f += *sum_f.get(s);
-                        tq += *sum_t.get(s);
+                        let sum = sums.get(s);
+                        f += sum.force();
+                        tq += sum.torque();
                         if !single[b] {
-                            tq += (kin.get(s).pos - *x).cross(sum_f.get(s));
+                            tq += (kin.get(s).pos - *x).cross(&sum.force());
                         }
                     }
                     *force.get(b) = f;
@@ -1212,7 +1213,7 @@ impl World {
             if pass.gather {
                 let r = cross.spheres(blk);
                 // SAFETY: block blk alone touches the sums of its spheres.
-                unsafe { cross.apply(blk, sum_f.slice(r.clone()), sum_t.slice(r)) };
+                unsafe { cross.apply(blk, sums.slice(r)) };
             }
             // Free clumps turn TURN_LANES at a time (a drift leaves their turn to this loop).
             let turn = |group: &[u32], worst: f64| -> f64 {
@@ -1661,8 +1662,8 @@ impl World {
         let nb = self.bodies.len();
         let ns = self.spheres.len();
         nb * (11 * size_of::<Vec3>() + 3 * size_of::<f64>() + size_of::<UnitQuaternion<f64>>() + 16)
-            // per sphere: kinematics, force and torque sums and more
-            + ns * (size_of::<SphereKin>() + 3 * size_of::<Vec3>() + 8)
+            // per sphere: kinematics, force and torque sums, body-frame offset and more
+            + ns * (size_of::<SphereKin>() + size_of::<SphereSum>() + size_of::<Vec3>() + 8)
             + self.lists.heap_bytes()
     }
 
