@@ -848,12 +848,7 @@ impl World {
             contact_count: counting.then_some(&self.contact_count[..]),
         };
         contact_pass(&mut self.lists, &mut self.sums, &inp);
-        for f in self.wall_force.iter_mut() {
-            *f = Vec3::zeros();
-        }
-        for s in &self.lists.wall_slots {
-            self.wall_force[s.wall as usize] -= s.force;
-        }
+        // The walls' totals are summed by the body pass that follows, beside its blocks.
         self.counters.contacts += t.elapsed();
     }
 
@@ -1258,16 +1253,31 @@ impl World {
             }
             worst
         };
+        // Each wall's total force from the last force pass (on the sphere side, negated), in
+        // slot order: one sequential sum, run beside the blocks rather than before them.
+        let (wall_force, wall_slots) = (&mut self.wall_force, &self.lists.wall_slots);
+        let mut sum_walls = || {
+            if pass.gather {
+                wall_force.fill(Vec3::zeros());
+                for s in wall_slots {
+                    wall_force[s.wall as usize] -= s.force;
+                }
+            }
+        };
         let nblocks = cross.block_count();
         let excess = if nblocks <= 1 || awake.len() < 2 * super::parallel::MIN_TASK_LEN {
+            sum_walls();
             (0..nblocks)
                 .map(block_task)
                 .fold(f64::NEG_INFINITY, f64::max)
         } else {
-            (0..nblocks)
-                .into_par_iter()
-                .map(block_task)
-                .reduce(|| f64::NEG_INFINITY, f64::max)
+            let blocks = || {
+                (0..nblocks)
+                    .into_par_iter()
+                    .map(block_task)
+                    .reduce(|| f64::NEG_INFINITY, f64::max)
+            };
+            rayon::join(blocks, sum_walls).0
         };
         self.counters.integrate += t.elapsed();
         if bad.load(Ordering::Relaxed) {
