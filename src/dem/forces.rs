@@ -348,7 +348,7 @@ impl CrossView<'_> {
     }
 
     /// Adds the shares other blocks computed for the spheres of block `t` to that block's sums
-    /// (`force`, `torque`: the block's slices), in source-block order.
+    /// (`sums`: the block's slice), in source-block order.
     pub fn apply(&self, t: usize, sums: &mut [SphereSum]) {
         let lo = self.block_start[t];
         let Some(range) = self.incoming_start.get(t..t + 2) else {
@@ -673,7 +673,7 @@ fn touching_pairs_lanes<const N: usize>(
 
 /// The law on a block's touching wall contacts, `N` at a time, applied in slot order (so the
 /// sums are the same as one at a time): each slot's force and history, the sphere's force and
-/// torque (`bf`, `bt`: the block's, from sphere `lo`).
+/// torque (`bs`: the block's sums, from sphere `lo`).
 #[inline(always)]
 fn wall_contacts_lanes<const N: usize>(
     touch: &[WallTouch],
@@ -1304,17 +1304,12 @@ mod tests {
         for materials_used in [1, 2] {
             let mut materials = MaterialTable::default();
             materials.add(material("a", 1e5, 0.3)).unwrap();
-            materials.add(material("b", 4e5, 0.5)).unwrap();
+            if materials_used == 2 {
+                materials.add(material("b", 4e5, 0.5)).unwrap();
+            }
             let ids: Vec<MaterialId> = (0..kin.len())
                 .map(|i| (i % materials_used) as MaterialId)
                 .collect();
-            let materials = if materials_used == 1 {
-                let mut one = MaterialTable::default();
-                one.add(material("a", 1e5, 0.3)).unwrap();
-                one
-            } else {
-                materials
-            };
             for law in [NormalDashpot::NoTension, NormalDashpot::Tensile] {
                 let inp = ForceInput {
                     kin: &kin,
