@@ -12,7 +12,7 @@
 //! - [`stats`], [`predict`]: the levitation statistics and the predictor;
 //! - [`calibrate`]: the contact law fitted to a lab triaxial curve;
 //! - [`ros`], [`bag`]: the ROS 2 node and the MCAP bags, front ends over the predictor;
-//! - [`bench`], [`report`], [`plot`]: benchmarks, tables, figures.
+//! - [`bench`](mod@bench), [`report`], [`plot`]: benchmarks, tables, figures.
 //!
 //! ```
 //! use lunar_dust::dem::{BodyInit, Material, Vec3, Wall, World, WorldParams};

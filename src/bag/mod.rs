@@ -5,7 +5,7 @@
 //! | module | what |
 //! |---|---|
 //! | [`cdr`] | message payloads: the 4-byte encapsulation header, then classic CDR |
-//! | [`write`] | [`write::BagWriter`]: profile `ros2`, `ros2msg` schemas, zstd chunks, summary |
+//! | [`write`](mod@write) | [`write::BagWriter`]: profile `ros2`, `ros2msg` schemas, zstd chunks, summary |
 //! | [`read`] | [`read::Bag`]: every readable message, with where a damaged file stopped |
 //! | [`record`] | [`record::Recorder`]: a writer on its own thread, a chunk closed every 0.5 s |
 //! | [`replay`] | a recorded descent through the node's rules and predictor, on the bag's clock |

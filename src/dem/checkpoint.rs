@@ -23,7 +23,7 @@ use super::wall::Wall;
 use super::world::{World, WorldParams};
 
 const MAGIC: &[u8; 8] = b"LDCHKPT\0";
-/// Format version; bump on any change to [`WorldState`].
+/// Format version; bump on any change to the stored world state (`WorldState`).
 pub const FORMAT_VERSION: u32 = 3;
 /// The previous version (no bonds, no collision groups), still read: cached beds survive.
 const FORMAT_VERSION_2: u32 = 2;
