@@ -68,13 +68,47 @@ pub enum DemError {
 /// Shorthand for engine results.
 pub type DemResult<T> = Result<T, DemError>;
 
+/// A parameter's name for an error message: a `&str`, a `String`, or [`Lazy`], a name formed
+/// only when the check fails (checks run for every body added, their names are rarely needed).
+pub trait ParamName {
+    /// The name.
+    fn into_name(self) -> String;
+}
+
+impl ParamName for &str {
+    fn into_name(self) -> String {
+        self.to_string()
+    }
+}
+
+impl ParamName for String {
+    fn into_name(self) -> String {
+        self
+    }
+}
+
+impl ParamName for &String {
+    fn into_name(self) -> String {
+        self.clone()
+    }
+}
+
+/// A name formatted only if the check fails: `Lazy(|| format!("body[{b}].mass_kg"))`.
+pub struct Lazy<F>(pub F);
+
+impl<F: FnOnce() -> String> ParamName for Lazy<F> {
+    fn into_name(self) -> String {
+        (self.0)()
+    }
+}
+
 /// Checks that `value` is finite and strictly positive.
-pub fn require_positive(name: impl Into<String>, value: f64) -> DemResult<()> {
+pub fn require_positive(name: impl ParamName, value: f64) -> DemResult<()> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
         Err(DemError::InvalidParameter {
-            name: name.into(),
+            name: name.into_name(),
             value,
             requirement: "must be finite and > 0".into(),
         })
@@ -82,12 +116,12 @@ pub fn require_positive(name: impl Into<String>, value: f64) -> DemResult<()> {
 }
 
 /// Checks that `value` is finite and ≥ 0.
-pub fn require_non_negative(name: impl Into<String>, value: f64) -> DemResult<()> {
+pub fn require_non_negative(name: impl ParamName, value: f64) -> DemResult<()> {
     if value.is_finite() && value >= 0.0 {
         Ok(())
     } else {
         Err(DemError::InvalidParameter {
-            name: name.into(),
+            name: name.into_name(),
             value,
             requirement: "must be finite and >= 0".into(),
         })
@@ -95,22 +129,26 @@ pub fn require_non_negative(name: impl Into<String>, value: f64) -> DemResult<()
 }
 
 /// Checks that `value` is finite.
-pub fn require_finite(name: impl Into<String>, value: f64) -> DemResult<()> {
+pub fn require_finite(name: impl ParamName, value: f64) -> DemResult<()> {
     if value.is_finite() {
         Ok(())
     } else {
         Err(DemError::InvalidParameter {
-            name: name.into(),
+            name: name.into_name(),
             value,
             requirement: "must be finite".into(),
         })
     }
 }
 
-/// Checks every component of a vector is finite.
-pub fn require_finite_vec(name: &str, v: &crate::dem::Vec3) -> DemResult<()> {
-    for (axis, c) in ["x", "y", "z"].iter().zip(v.iter()) {
-        require_finite(format!("{name}.{axis}"), *c)?;
+/// Checks every component of a vector is finite (the error names the first that is not, as
+/// `name.x`, `name.y` or `name.z`).
+pub fn require_finite_vec(name: impl ParamName, v: &crate::dem::Vec3) -> DemResult<()> {
+    match v.iter().position(|c| !c.is_finite()) {
+        None => Ok(()),
+        Some(axis) => require_finite(
+            Lazy(|| format!("{}.{}", name.into_name(), ["x", "y", "z"][axis])),
+            v[axis],
+        ),
     }
-    Ok(())
 }

@@ -9,7 +9,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::Vec3;
-use super::error::{DemError, DemResult, require_finite_vec};
+use super::error::{DemError, DemResult, Lazy, require_finite_vec};
 use super::material::MaterialId;
 
 /// Geometry of a wall.
@@ -109,11 +109,11 @@ impl Wall {
     /// Checks the geometry.
     pub fn validate(&self) -> DemResult<()> {
         let p = |f: &str| format!("wall[{}].{f}", self.name);
-        require_finite_vec(&p("velocity_mps"), &self.velocity_mps)?;
+        require_finite_vec(Lazy(|| p("velocity_mps")), &self.velocity_mps)?;
         match &self.shape {
             WallShape::Plane { point_m, normal } => {
-                require_finite_vec(&p("point_m"), point_m)?;
-                require_finite_vec(&p("normal"), normal)?;
+                require_finite_vec(Lazy(|| p("point_m")), point_m)?;
+                require_finite_vec(Lazy(|| p("normal")), normal)?;
                 if (normal.norm() - 1.0).abs() > 1e-9 {
                     return Err(DemError::InvalidParameter {
                         name: p("normal"),
@@ -126,13 +126,13 @@ impl Wall {
                 center_m,
                 half_extents_m,
             } => {
-                require_finite_vec(&p("center_m"), center_m)?;
+                require_finite_vec(Lazy(|| p("center_m")), center_m)?;
                 for (a, h) in ["x", "y", "z"].iter().zip(half_extents_m.iter()) {
                     super::error::require_positive(format!("{}.{a}", p("half_extents_m")), *h)?;
                 }
             }
             WallShape::ZCylinder { axis_m, radius_m } => {
-                require_finite_vec(&p("axis_m"), axis_m)?;
+                require_finite_vec(Lazy(|| p("axis_m")), axis_m)?;
                 super::error::require_positive(p("radius_m"), *radius_m)?;
             }
         }

@@ -27,7 +27,9 @@ use super::activity::SleepParams;
 use super::body::{Bodies, BodyId, BodyInit, Motion, SphereKin, Spheres};
 use super::bond::{BondParams, Bonds, bond_pass};
 use super::contact::NormalDashpot;
-use super::error::{DemError, DemResult, require_finite, require_finite_vec, require_positive};
+use super::error::{
+    DemError, DemResult, Lazy, ParamName, require_finite, require_finite_vec, require_positive,
+};
 use super::forces::{ForceInput, SphereSum, SphereSums, contact_pass};
 use super::integrate::{
     angular_speed_squared, angular_velocity, free_rotation_lanes, prescribed_rotation,
@@ -228,29 +230,6 @@ pub struct World {
     threads: usize,
 }
 
-/// Whether [`World::add_body`]'s checks all pass (without naming anything).
-fn body_input_ok(
-    clump: &ScaledClump,
-    material: MaterialId,
-    init: &BodyInit,
-    materials: usize,
-) -> bool {
-    let positive = |v: f64| v.is_finite() && v > 0.0;
-    let finite = |v: &Vec3| v.iter().all(|c| c.is_finite());
-    let q = init.orientation.quaternion();
-    (material as usize) < materials
-        && !clump.radii.is_empty()
-        && clump.radii.len() == clump.offsets.len()
-        && positive(clump.mass_kg)
-        && clump.principal_inertia_kg_m2.iter().all(|&i| positive(i))
-        && clump.radii.iter().all(|&r| positive(r))
-        && clump.offsets.iter().all(finite)
-        && finite(&init.position_m)
-        && finite(&init.velocity_mps)
-        && finite(&init.angular_velocity_radps)
-        && [q.w, q.i, q.j, q.k].iter().all(|c| c.is_finite())
-}
-
 /// The running maximum of how far spheres have moved past their rebuild trigger,
 /// `max(worst, |x − x_build| − clearance/2)` with `d2 = |x − x_build|²` (a NaN gives +∞). The
 /// square root is skipped when `d2` is clearly below `(worst + clearance/2)²`: the margin,
@@ -360,12 +339,13 @@ impl World {
         &self.materials
     }
 
-    fn check_material(&self, id: MaterialId, what: &str) -> DemResult<()> {
+    fn check_material(&self, id: MaterialId, what: impl ParamName) -> DemResult<()> {
         if (id as usize) < self.materials.len() {
             Ok(())
         } else {
             Err(DemError::InvalidModel(format!(
-                "{what}: unknown material id {id}"
+                "{}: unknown material id {id}",
+                what.into_name()
             )))
         }
     }
@@ -373,47 +353,55 @@ impl World {
     /// Adds a wall; returns its index.
     pub fn add_wall(&mut self, w: Wall) -> DemResult<usize> {
         w.validate()?;
-        self.check_material(w.material, &format!("wall[{}]", w.name))?;
+        self.check_material(w.material, Lazy(|| format!("wall[{}]", w.name)))?;
         self.walls.push(w);
         self.wall_force.push(Vec3::zeros());
         self.structure_dirty = true;
         Ok(self.walls.len() - 1)
     }
 
-    /// The checks of [`World::add_body`], with an error naming the first bad parameter.
+    /// The checks of [`World::add_body`], with an error naming the first bad parameter (the
+    /// names are formed only for an error: these run for every body added).
     fn check_body_input(
         &self,
         clump: &ScaledClump,
         material: MaterialId,
         init: &BodyInit,
     ) -> DemResult<()> {
-        let what = format!("body[{}]", self.bodies.len());
-        self.check_material(material, &what)?;
+        let what = || format!("body[{}]", self.bodies.len());
+        self.check_material(material, Lazy(what))?;
         if clump.radii.is_empty() || clump.radii.len() != clump.offsets.len() {
             return Err(DemError::InvalidModel(format!(
-                "{what}: a body needs spheres"
+                "{}: a body needs spheres",
+                what()
             )));
         }
-        require_positive(format!("{what}.mass_kg"), clump.mass_kg)?;
+        require_positive(Lazy(|| format!("{}.mass_kg", what())), clump.mass_kg)?;
         for (a, i) in ["x", "y", "z"]
             .iter()
             .zip(clump.principal_inertia_kg_m2.iter())
         {
-            require_positive(format!("{what}.principal_inertia_kg_m2.{a}"), *i)?;
+            require_positive(
+                Lazy(|| format!("{}.principal_inertia_kg_m2.{a}", what())),
+                *i,
+            )?;
         }
-        for (k, r) in clump.radii.iter().enumerate() {
-            require_positive(format!("{what}.sphere[{k}].radius_m"), *r)?;
-            require_finite_vec(&format!("{what}.sphere[{k}].offset_m"), &clump.offsets[k])?;
+        for (k, (r, offset)) in clump.radii.iter().zip(&clump.offsets).enumerate() {
+            require_positive(Lazy(|| format!("{}.sphere[{k}].radius_m", what())), *r)?;
+            require_finite_vec(Lazy(|| format!("{}.sphere[{k}].offset_m", what())), offset)?;
         }
-        require_finite_vec(&format!("{what}.position_m"), &init.position_m)?;
-        require_finite_vec(&format!("{what}.velocity_mps"), &init.velocity_mps)?;
+        require_finite_vec(Lazy(|| format!("{}.position_m", what())), &init.position_m)?;
         require_finite_vec(
-            &format!("{what}.angular_velocity_radps"),
+            Lazy(|| format!("{}.velocity_mps", what())),
+            &init.velocity_mps,
+        )?;
+        require_finite_vec(
+            Lazy(|| format!("{}.angular_velocity_radps", what())),
             &init.angular_velocity_radps,
         )?;
         let q = init.orientation.quaternion();
         for (c, v) in ["w", "i", "j", "k"].iter().zip([q.w, q.i, q.j, q.k]) {
-            require_finite(format!("{what}.orientation.{c}"), v)?;
+            require_finite(Lazy(|| format!("{}.orientation.{c}", what())), v)?;
         }
         Ok(())
     }
@@ -426,11 +414,7 @@ impl World {
         material: MaterialId,
         init: BodyInit,
     ) -> DemResult<BodyId> {
-        if !body_input_ok(clump, material, &init, self.materials.len()) {
-            // Only now name what is wrong (formatting every name for every body was most of
-            // the cost of adding a body).
-            self.check_body_input(clump, material, &init)?;
-        }
+        self.check_body_input(clump, material, &init)?;
         let orient = init.orientation * clump.body_to_template;
         let free = init.motion == Motion::Free;
         let inertia = clump.principal_inertia_kg_m2;
@@ -511,7 +495,10 @@ impl World {
         init: BodyInit,
     ) -> DemResult<BodyId> {
         self.check_material(material, "sphere")?;
-        require_positive(format!("body[{}].radius_m", self.bodies.len()), radius_m)?;
+        require_positive(
+            Lazy(|| format!("body[{}].radius_m", self.bodies.len())),
+            radius_m,
+        )?;
         let rho = self.materials.get(material).density_kg_per_m3;
         self.add_body(&ScaledClump::sphere(radius_m, rho), material, init)
     }
@@ -1504,7 +1491,7 @@ impl World {
 
     /// Sets a wall's prescribed velocity (a servo-controlled platen), m/s.
     pub fn set_wall_velocity(&mut self, w: usize, v: Vec3) -> DemResult<()> {
-        require_finite_vec(&format!("wall[{w}].velocity_mps"), &v)?;
+        require_finite_vec(Lazy(|| format!("wall[{w}].velocity_mps")), &v)?;
         self.walls[w].velocity_mps = v;
         Ok(())
     }
