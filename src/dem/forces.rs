@@ -418,6 +418,23 @@ const _: () = {
     assert!(size_of::<Vec3>() == 24);
 };
 
+/// The 4 x 4 transpose of four AVX2 rows of f64 (eight shuffles): element `c` of the result
+/// holds element `c` of every row, in row order. A macro so that it expands inside the AVX2
+/// functions and closures that use it (it needs their target feature).
+#[cfg(target_arch = "x86_64")]
+macro_rules! transpose4 {
+    ($r0:expr, $r1:expr, $r2:expr, $r3:expr) => {{
+        let (t0, t1) = (_mm256_unpacklo_pd($r0, $r1), _mm256_unpackhi_pd($r0, $r1));
+        let (t2, t3) = (_mm256_unpacklo_pd($r2, $r3), _mm256_unpackhi_pd($r2, $r3));
+        [
+            _mm256_permute2f128_pd::<0x20>(t0, t2),
+            _mm256_permute2f128_pd::<0x20>(t1, t3),
+            _mm256_permute2f128_pd::<0x31>(t0, t2),
+            _mm256_permute2f128_pd::<0x31>(t1, t3),
+        ]
+    }};
+}
+
 /// Phase 2's gather with AVX2 for 4 or 8 lanes (`$n`), the same values as [`column_gather`]:
 /// each sphere record is read as three 32-byte rows and transposed in registers (instead of 11
 /// scalar loads and inserts per lane and side), each history's x and y as one 16-byte load. A
@@ -434,19 +451,6 @@ macro_rules! avx2_gather {
             let join = |c: [__m256d; H]| {
                 Lanes::<$n>(unsafe { std::mem::transmute::<[__m256d; H], [f64; $n]>(c) })
             };
-            // 4x4 transpose: column c holds element c of every row.
-            macro_rules! transpose4 {
-                ($r0:expr, $r1:expr, $r2:expr, $r3:expr) => {{
-                    let (t0, t1) = (_mm256_unpacklo_pd($r0, $r1), _mm256_unpackhi_pd($r0, $r1));
-                    let (t2, t3) = (_mm256_unpacklo_pd($r2, $r3), _mm256_unpackhi_pd($r2, $r3));
-                    [
-                        _mm256_permute2f128_pd::<0x20>(t0, t2),
-                        _mm256_permute2f128_pd::<0x20>(t1, t3),
-                        _mm256_permute2f128_pd::<0x31>(t0, t2),
-                        _mm256_permute2f128_pd::<0x31>(t1, t3),
-                    ]
-                }};
-            }
             // SphereKin is repr(C): pos (bytes 0-23), radius (24), vel (32-55), omega
             // (56-79), inv_mass (80-87); rows at 0, 32 and 56 cover it without reading past
             // the record.
@@ -530,14 +534,15 @@ macro_rules! avx2_rows {
             let mut rows = [[[0.0; 4]; 4]; $n];
             for h in 0..$n / 4 {
                 for (c, v) in out.iter().enumerate() {
-                    let (r0, r1) = (quarter(&v.x, h), quarter(&v.y, h));
-                    let (r2, r3) = (quarter(&v.z, h), _mm256_setzero_pd());
-                    let (t0, t1) = (_mm256_unpacklo_pd(r0, r1), _mm256_unpackhi_pd(r0, r1));
-                    let (t2, t3) = (_mm256_unpacklo_pd(r2, r3), _mm256_unpackhi_pd(r2, r3));
-                    rows[4 * h][c] = row(_mm256_permute2f128_pd::<0x20>(t0, t2));
-                    rows[4 * h + 1][c] = row(_mm256_permute2f128_pd::<0x20>(t1, t3));
-                    rows[4 * h + 2][c] = row(_mm256_permute2f128_pd::<0x31>(t0, t2));
-                    rows[4 * h + 3][c] = row(_mm256_permute2f128_pd::<0x31>(t1, t3));
+                    let lanes = transpose4!(
+                        quarter(&v.x, h),
+                        quarter(&v.y, h),
+                        quarter(&v.z, h),
+                        _mm256_setzero_pd()
+                    );
+                    for (l, r) in lanes.into_iter().enumerate() {
+                        rows[4 * h + l][c] = row(r);
+                    }
                 }
             }
             rows
@@ -1032,12 +1037,7 @@ fn scan_plain_avx2(
             _mm256_mul_pd(d, d)
         };
         let (s0, s1, s2, s3) = (sq(0), sq(1), sq(2), sq(3));
-        let (t0, t1) = (_mm256_unpacklo_pd(s0, s1), _mm256_unpackhi_pd(s0, s1));
-        let (t2, t3) = (_mm256_unpacklo_pd(s2, s3), _mm256_unpackhi_pd(s2, s3));
-        let x = _mm256_permute2f128_pd::<0x20>(t0, t2);
-        let z = _mm256_permute2f128_pd::<0x31>(t0, t2);
-        let y = _mm256_permute2f128_pd::<0x20>(t1, t3);
-        let w = _mm256_permute2f128_pd::<0x31>(t1, t3);
+        let [x, y, z, w] = transpose4!(s0, s1, s2, s3);
         let dist2 = _mm256_add_pd(_mm256_add_pd(x, y), z);
         let bits = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(w, dist2)) as usize & 15;
         // The hit pairs' indices, packed to the front of four slots at `count` (the slots
