@@ -87,12 +87,6 @@ impl ParamName for String {
     }
 }
 
-impl ParamName for &String {
-    fn into_name(self) -> String {
-        self.clone()
-    }
-}
-
 /// A name formatted only if the check fails: `Lazy(|| format!("body[{b}].mass_kg"))`.
 pub struct Lazy<F>(pub F);
 
