@@ -14,15 +14,13 @@
 //! `c = x_a − n·(r_a − δ/2)`; the relative velocity is that of the two bodies' material points
 //! at `c`: `vel + omega × (c − pos)` of each sphere.
 
-use rayon::prelude::*;
-
 use super::Vec3;
 use super::body::SphereKin;
 use super::contact::{LawParams, NormalDashpot, spring_dashpot, sqrt_effective_mass};
 use super::lanes::{Lanes, Real, V3};
 use super::material::{MaterialId, MaterialTable, PairParams};
 use super::neighbor::{ContactLists, WallSlot};
-use super::parallel::SharedMut;
+use super::parallel::{SharedMut, Team};
 use super::wall::Wall;
 
 /// Spheres per block of the force pass in a world of `spheres` spheres: an eighth of them,
@@ -1076,7 +1074,12 @@ fn scan_plain_avx2(
 }
 
 /// Evaluates every listed sphere pair and sphere–wall pair into `sums`.
-pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &ForceInput) {
+pub fn contact_pass(
+    lists: &mut ContactLists,
+    sums: &mut SphereSums,
+    inp: &ForceInput,
+    team: &Team,
+) {
     let n = inp.kin.len();
     sums.sums.resize(n, SphereSum::default());
     let blocks = sums.block_count();
@@ -1229,16 +1232,9 @@ pub fn contact_pass(lists: &mut ContactLists, sums: &mut SphereSums, inp: &Force
             t as u32
         });
     };
-    if blocks <= 1 {
-        if let Some(c) = sums.blocks.first_mut() {
-            block_task(0, c);
-        }
-    } else {
-        sums.blocks
-            .par_iter_mut()
-            .enumerate()
-            .for_each(|(blk, c)| block_task(blk, c));
-    }
+    let scratch = SharedMut::new(&mut sums.blocks);
+    // SAFETY: each block's scratch is used by that block's task only.
+    team.for_each(blocks, &|blk| block_task(blk, unsafe { scratch.get(blk) }));
     sums.index_cross();
 }
 

@@ -5,8 +5,13 @@
 //! leak into the result (floating-point addition is not associative); [`fixed_chunk_sum`] sums
 //! fixed-size chunks in parallel and then the chunk totals in order, so the association is
 //! fixed by the data size alone.
+//!
+//! A step's two passes run on a [`Team`]: the pool's threads held spinning through a run of
+//! steps, claiming blocks from one counter, instead of rayon loops whose idle workers fall
+//! asleep between the passes.
 
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 
 /// Bodies, spheres or contacts handed to one rayon task at the least: below this a loop runs
 /// on the calling thread, so tiny worlds pay no scheduling cost.
@@ -39,6 +44,16 @@ impl<'a, T> SharedMut<'a, T> {
             len: s.len(),
             _life: std::marker::PhantomData,
         }
+    }
+
+    /// Number of elements.
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the slice is empty.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
     }
 
     /// # Safety
@@ -105,5 +120,293 @@ pub fn par_max<F: Fn(usize) -> f64 + Sync + Send>(n: usize, f: F) -> f64 {
             .with_min_len(MIN_TASK_LEN)
             .map(f)
             .reduce(|| 0.0, f64::max)
+    }
+}
+
+/// A pool's threads held awake through a run of steps, so that each parallel pass of a step
+/// starts on every thread within a spin.
+///
+/// A step has two parallel passes (forces, then bodies) a few hundred microseconds apart. With
+/// plain rayon loops a worker that runs out of work goes to sleep between them and must be
+/// woken by the next, which costs tens of microseconds on a busy machine and left the second
+/// thread idle for part of every pass. Inside [`with_team`] the other threads spin instead:
+/// the calling thread (the *leader*) runs the step's serial parts and publishes each pass as a
+/// block count and a closure; every thread claims blocks from one atomic counter until none is
+/// left, and the leader returns when all are done. Which thread runs a block never changes
+/// its result. While no pass is running the helpers run any rayon work the leader spawns (the
+/// neighbour rebuild's loops), so nothing else loses them.
+pub struct Team {
+    /// The current pass: epoch (bits 32..64), block count (16..32), next block (0..16).
+    word: Padded<AtomicU64>,
+    /// Blocks of the current pass finished.
+    done: Padded<AtomicUsize>,
+    /// The current pass's closure; written by the leader before it publishes the pass.
+    job: std::cell::UnsafeCell<Option<*const (dyn Fn(usize) + Sync)>>,
+    /// Helpers that have started their loop.
+    arrived: AtomicUsize,
+    quit: AtomicBool,
+    panicked: AtomicBool,
+    helpers: usize,
+    leader: Option<usize>,
+}
+
+/// A value on its own cache line (the counters that every thread polls).
+#[repr(align(64))]
+struct Padded<T>(T);
+
+impl<T> std::ops::Deref for Padded<T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.0
+    }
+}
+
+// SAFETY: `job` is written only by the leader while no pass is running (no helper can claim a
+// block, hence none reads it) and read by a helper only while it holds a claimed, unfinished
+// block of the pass that published it; the word's release/acquire orders the two.
+unsafe impl Sync for Team {}
+
+/// Most blocks in one pass (the word's 16-bit fields); larger counts run in rounds.
+const MAX_PASS_BLOCKS: usize = 0xFFFF;
+
+/// Idle polls a helper makes before it also yields its core to the OS between polls (so that
+/// an oversubscribed machine is not starved by spinning).
+const SPINS_BEFORE_YIELD: u32 = 1 << 14;
+
+impl Team {
+    fn new(helpers: usize) -> Self {
+        Team {
+            word: Padded(AtomicU64::new(0)),
+            done: Padded(AtomicUsize::new(0)),
+            job: std::cell::UnsafeCell::new(None),
+            arrived: AtomicUsize::new(0),
+            quit: AtomicBool::new(false),
+            panicked: AtomicBool::new(false),
+            helpers,
+            leader: rayon::current_thread_index(),
+        }
+    }
+
+    /// Threads that run the passes (the leader and its helpers).
+    pub fn threads(&self) -> usize {
+        self.helpers + 1
+    }
+
+    /// Runs `f(block)` for every block in `0..n` on all the team's threads; returns when all
+    /// are done. Called by the leader only.
+    pub fn for_each(&self, n: usize, f: &(dyn Fn(usize) + Sync)) {
+        if self.helpers == 0 || n <= 1 {
+            (0..n).for_each(f);
+            return;
+        }
+        let mut first = 0;
+        while first < n {
+            let len = (n - first).min(MAX_PASS_BLOCKS);
+            let shifted = |i: usize| f(first + i);
+            self.pass(len, &shifted);
+            first += len;
+        }
+    }
+
+    fn pass(&self, n: usize, f: &(dyn Fn(usize) + Sync)) {
+        // SAFETY: the pointer outlives its use: this function returns only when every block
+        // is done, after which no helper can claim a block of this pass (see `claim`).
+        let erased: *const (dyn Fn(usize) + Sync) = unsafe { std::mem::transmute(f) };
+        unsafe { *self.job.get() = Some(erased) };
+        self.done.store(0, Ordering::Relaxed);
+        let epoch = (self.word.load(Ordering::Relaxed) >> 32).wrapping_add(1) & 0xFFFF_FFFF;
+        self.word
+            .store(epoch << 32 | (n as u64) << 16, Ordering::Release);
+        while let Some(i) = self.claim() {
+            self.run_block(f, i);
+        }
+        let mut spins = 0u32;
+        while self.done.load(Ordering::Acquire) < n {
+            spins = spins.saturating_add(1);
+            if spins < SPINS_BEFORE_YIELD {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        if self.panicked.load(Ordering::Acquire) {
+            panic!("a worker thread panicked in a parallel pass");
+        }
+    }
+
+    /// Claims the next block of the current pass, if one is left. A claim is a
+    /// compare-and-swap of the whole word, so it can only succeed for the pass that is
+    /// running, before its last block is handed out.
+    fn claim(&self) -> Option<usize> {
+        let mut w = self.word.load(Ordering::Acquire);
+        loop {
+            let (n, i) = ((w >> 16) & 0xFFFF, w & 0xFFFF);
+            if i >= n {
+                return None;
+            }
+            match self
+                .word
+                .compare_exchange_weak(w, w + 1, Ordering::AcqRel, Ordering::Acquire)
+            {
+                Ok(_) => return Some(i as usize),
+                Err(now) => w = now,
+            }
+        }
+    }
+
+    /// Runs one claimed block and counts it done. A panic is caught and recorded (the leader
+    /// raises it once every block is done: until then other threads may still use the
+    /// pass's closure, which lives on the leader's stack).
+    fn run_block(&self, f: &(dyn Fn(usize) + Sync), i: usize) {
+        if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(i))).is_err() {
+            self.panicked.store(true, Ordering::Release);
+        }
+        self.done.fetch_add(1, Ordering::Release);
+    }
+
+    /// A helper's loop: claim blocks of whatever pass is running, run other rayon work in
+    /// between, until the leader is done.
+    fn help(&self) {
+        self.arrived.fetch_add(1, Ordering::Release);
+        if rayon::current_thread_index() == self.leader {
+            // The leader itself picked this task up: it must not spin on its own passes.
+            return;
+        }
+        let mut idle = 0u32;
+        while !self.quit.load(Ordering::Acquire) {
+            if let Some(i) = self.claim() {
+                // SAFETY: block i of the running pass is claimed and not done, so the leader
+                // is waiting in `pass` and the closure it published is alive.
+                let f = unsafe { (*self.job.get()).expect("a pass publishes its closure") };
+                self.run_block(unsafe { &*f }, i);
+                idle = 0;
+                continue;
+            }
+            if let Some(rayon::Yield::Executed) = rayon::yield_now() {
+                idle = 0;
+                continue;
+            }
+            idle = idle.saturating_add(1);
+            if idle < SPINS_BEFORE_YIELD {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+    }
+}
+
+/// Runs `body` with a [`Team`] of the current rayon pool's threads (the calling thread leads;
+/// call it inside `pool.install`). The helpers spin until `body` returns, so keep `body` to
+/// the run of steps itself.
+pub fn with_team<R: Send>(body: impl FnOnce(&Team) -> R + Send) -> R {
+    let helpers = rayon::current_num_threads().saturating_sub(1);
+    let team = Team::new(helpers);
+    if helpers == 0 {
+        return body(&team);
+    }
+    /// Releases the helpers however `body` ends (a panic included), so the scope can close.
+    struct Release<'a>(&'a Team);
+    impl Drop for Release<'_> {
+        fn drop(&mut self) {
+            self.0.quit.store(true, Ordering::Release);
+        }
+    }
+    rayon::scope(|s| {
+        let team = &team;
+        let _release = Release(team);
+        for _ in 0..helpers {
+            s.spawn(move |_| team.help());
+        }
+        // Wait for the helpers to take their tasks before anything here can wait on rayon
+        // work (which could make this thread pick a helper task up itself).
+        let mut spins = 0u32;
+        while team.arrived.load(Ordering::Acquire) < helpers {
+            spins = spins.saturating_add(1);
+            if spins < SPINS_BEFORE_YIELD {
+                std::hint::spin_loop();
+            } else {
+                std::thread::yield_now();
+            }
+        }
+        body(team)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pool(threads: usize) -> rayon::ThreadPool {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap()
+    }
+
+    /// Every block of every pass runs exactly once, on 1, 2 and 3 threads, for pass sizes
+    /// from none to more than one round of the word's 16-bit counter; rayon loops run between
+    /// the passes (the helpers take part in them) and give the sum they must.
+    #[test]
+    fn team_runs_every_block_once() {
+        for threads in [1, 2, 3] {
+            pool(threads).install(|| {
+                with_team(|team| {
+                    assert_eq!(team.threads(), threads);
+                    for n in [0, 1, 2, 7, 64, 1000, MAX_PASS_BLOCKS + 3] {
+                        let hits: Vec<AtomicUsize> = (0..n).map(|_| AtomicUsize::new(0)).collect();
+                        team.for_each(n, &|i| {
+                            hits[i].fetch_add(1, Ordering::Relaxed);
+                        });
+                        let once = hits.iter().all(|h| h.load(Ordering::Relaxed) == 1);
+                        assert!(once, "{threads} threads, {n} blocks");
+                        let total: u64 = (0..n as u64).into_par_iter().sum();
+                        assert_eq!(total, (n as u64) * (n as u64).saturating_sub(1) / 2);
+                    }
+                })
+            });
+        }
+    }
+
+    /// Two threads really share a pass: with blocks that wait for each other, one thread
+    /// alone could never finish it.
+    #[test]
+    fn team_helpers_take_blocks() {
+        pool(2).install(|| {
+            with_team(|team| {
+                let started = AtomicUsize::new(0);
+                let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
+                team.for_each(2, &|_| {
+                    started.fetch_add(1, Ordering::AcqRel);
+                    while started.load(Ordering::Acquire) < 2 {
+                        assert!(
+                            std::time::Instant::now() < deadline,
+                            "no helper took a block"
+                        );
+                        std::hint::spin_loop();
+                    }
+                });
+            })
+        });
+    }
+
+    /// A panic in a block (whichever thread runs it) reaches the leader once the pass is
+    /// over, and the team still lets its scope close.
+    #[test]
+    fn team_passes_on_a_panic() {
+        for bad in [0, 40, 63] {
+            let caught = std::panic::catch_unwind(|| {
+                pool(2).install(|| {
+                    with_team(|team| {
+                        team.for_each(64, &|i| {
+                            if i == bad {
+                                panic!("block {bad}");
+                            }
+                        })
+                    })
+                })
+            });
+            assert!(caught.is_err(), "block {bad}");
+        }
     }
 }

@@ -15,7 +15,6 @@
 
 use std::sync::Arc;
 
-use rayon::prelude::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
@@ -37,7 +36,7 @@ use super::integrate::{
 };
 use super::material::{Material, MaterialId, MaterialTable};
 use super::neighbor::{BuildInput, ContactLists, LevelSet};
-use super::parallel::{SharedMut, fixed_chunk_sum};
+use super::parallel::{SharedMut, Team, fixed_chunk_sum, with_team};
 use super::shape::ScaledClump;
 use super::timestep::{
     BodyInertia, DEFAULT_DESIGN_CONTACTS, DEFAULT_SAFETY, Partner, StepEstimate, StepEstimator,
@@ -189,6 +188,8 @@ pub struct World {
     pub(crate) materials: MaterialTable,
     pub(crate) walls: Vec<Wall>,
     pub(crate) wall_force: Vec<Vec3>,
+    /// Per force block, the body pass's largest excess over the rebuild trigger (scratch).
+    block_excess: Vec<f64>,
     pub(crate) bodies: Bodies,
     pub(crate) spheres: Spheres,
     pub(crate) index_of: Vec<u32>,
@@ -266,6 +267,7 @@ impl World {
             materials: MaterialTable::default(),
             walls: Vec::new(),
             wall_force: Vec::new(),
+            block_excess: Vec::new(),
             bodies: Bodies::default(),
             spheres: Spheres::default(),
             index_of: Vec::new(),
@@ -811,7 +813,7 @@ impl World {
     /// Contact forces at the current state into the per-sphere sums. `history_dt_s` is the
     /// step for a real step and 0 for the set-up pass, which must not advance the tangential
     /// history.
-    fn contact_forces(&mut self, history_dt_s: f64) {
+    fn contact_forces(&mut self, history_dt_s: f64, team: &Team) {
         let t = Instant::now();
         let counting = self.count_contacts && history_dt_s > 0.0;
         if counting {
@@ -834,7 +836,7 @@ impl World {
             wake: self.params.sleep.enabled.then_some(self.params.sleep),
             contact_count: counting.then_some(&self.contact_count[..]),
         };
-        contact_pass(&mut self.lists, &mut self.sums, &inp);
+        contact_pass(&mut self.lists, &mut self.sums, &inp, team);
         // The walls' totals are summed by the body pass that follows, beside its blocks.
         self.counters.contacts += t.elapsed();
     }
@@ -982,7 +984,7 @@ impl World {
     /// One pass over the awake bodies doing the parts of a step given by `pass`; when it
     /// drifts, returns how far past the rebuild trigger the worst sphere is: the largest
     /// `|x − x_build| − clearance/2` (negative while no rebuild is due), m.
-    fn body_pass(&mut self, pass: BodyPass) -> DemResult<f64> {
+    fn body_pass(&mut self, pass: BodyPass, team: &Team) -> DemResult<f64> {
         let t = Instant::now();
         let dt = self.dt_s;
         let half_dt = 0.5 * dt;
@@ -1242,9 +1244,12 @@ impl World {
         };
         // Each wall's total force from the last force pass (on the sphere side, negated), in
         // slot order: one sequential sum, run beside the blocks rather than before them.
-        let (wall_force, wall_slots) = (&mut self.wall_force, &self.lists.wall_slots);
-        let mut sum_walls = || {
+        let wall_slots = &self.lists.wall_slots;
+        let wall_force = SharedMut::new(&mut self.wall_force);
+        let sum_walls = || {
             if pass.gather {
+                // SAFETY: one task alone sums the walls.
+                let wall_force = unsafe { wall_force.slice(0..wall_force.len()) };
                 wall_force.fill(Vec3::zeros());
                 for s in wall_slots {
                     wall_force[s.wall as usize] -= s.force;
@@ -1258,13 +1263,19 @@ impl World {
                 .map(block_task)
                 .fold(f64::NEG_INFINITY, f64::max)
         } else {
-            let blocks = || {
-                (0..nblocks)
-                    .into_par_iter()
-                    .map(block_task)
-                    .reduce(|| f64::NEG_INFINITY, f64::max)
-            };
-            rayon::join(blocks, sum_walls).0
+            // Task 0 sums the walls, task 1 + k runs block k; the largest excess is taken
+            // over the blocks afterwards.
+            self.block_excess.resize(nblocks, f64::NEG_INFINITY);
+            let excess = SharedMut::new(&mut self.block_excess);
+            team.for_each(nblocks + 1, &|t| match t {
+                0 => sum_walls(),
+                // SAFETY: block t - 1's slot is written by its task only.
+                _ => unsafe { *excess.get(t - 1) = block_task(t - 1) },
+            });
+            self.block_excess
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max)
         };
         self.counters.integrate += t.elapsed();
         if bad.load(Ordering::Relaxed) {
@@ -1356,6 +1367,11 @@ impl World {
 
     fn run_on_pool(&mut self, steps: u64) -> DemResult<()> {
         self.prepare()?;
+        with_team(|team| self.run_steps(steps, team))
+    }
+
+    /// The step loop of [`World::run`] (prepared, on the pool, with its team).
+    fn run_steps(&mut self, steps: u64, team: &Team) -> DemResult<()> {
         if self.kin_stale || !self.forces_valid {
             self.refresh_kinematics();
             self.kin_stale = false;
@@ -1364,14 +1380,14 @@ impl World {
             if self.needs_rebuild {
                 self.rebuild_lists();
             }
-            self.contact_forces(0.0);
+            self.contact_forces(0.0, team);
             self.bond_forces(0.0);
             self.refresh_activity();
-            self.body_pass(BodyPass::GATHER)?;
+            self.body_pass(BodyPass::GATHER, team)?;
             self.forces_valid = true;
         }
         self.refresh_activity();
-        let mut excess = self.body_pass(BodyPass::OPEN)?;
+        let mut excess = self.body_pass(BodyPass::OPEN, team)?;
         for k in 0..steps {
             let mut wall_speed: f64 = 0.0;
             for w in &mut self.walls {
@@ -1385,7 +1401,7 @@ impl World {
                 }
                 self.rebuild_lists();
             }
-            self.contact_forces(self.dt_s);
+            self.contact_forces(self.dt_s, team);
             self.bond_forces(self.dt_s);
             self.time_s += self.dt_s;
             self.steps += 1;
@@ -1393,11 +1409,12 @@ impl World {
             let last = k + 1 == steps;
             self.apply_wake_requests();
             self.refresh_activity();
-            excess = self.body_pass(if last {
+            let pass = if last {
                 BodyPass::CLOSE
             } else {
                 BodyPass::CLOSE_OPEN
-            })?;
+            };
+            excess = self.body_pass(pass, team)?;
         }
         Ok(())
     }
