@@ -136,7 +136,8 @@ pub fn par_max<F: Fn(usize) -> f64 + Sync + Send>(n: usize, f: F) -> f64 {
 /// its result. While no pass is running the helpers run any rayon work the leader spawns (the
 /// neighbour rebuild's loops), so nothing else loses them.
 pub struct Team {
-    /// The current pass: epoch (bits 32..64), block count (16..32), next block (0..16).
+    /// The current pass: epoch (bits 32..64), the first unclaimed block (16..32) and one past
+    /// the last (0..16).
     word: Padded<AtomicU64>,
     /// Blocks of the current pass finished.
     done: Padded<AtomicUsize>,
@@ -165,6 +166,15 @@ impl<T> std::ops::Deref for Padded<T> {
 // block, hence none reads it) and read by a helper only while it holds a claimed, unfinished
 // block of the pass that published it; the word's release/acquire orders the two.
 unsafe impl Sync for Team {}
+
+/// Which end of a pass's blocks a thread takes from: the leader works up from the first, the
+/// helpers down from the last, so each thread meets mostly the same blocks (the same spheres'
+/// data) in every pass and step, while the split still follows the work.
+#[derive(Clone, Copy)]
+enum End {
+    Front,
+    Back,
+}
 
 /// Most blocks in one pass (the word's 16-bit fields); larger counts run in rounds.
 const MAX_PASS_BLOCKS: usize = 0xFFFF;
@@ -215,9 +225,8 @@ impl Team {
         unsafe { *self.job.get() = Some(erased) };
         self.done.store(0, Ordering::Relaxed);
         let epoch = (self.word.load(Ordering::Relaxed) >> 32).wrapping_add(1) & 0xFFFF_FFFF;
-        self.word
-            .store(epoch << 32 | (n as u64) << 16, Ordering::Release);
-        while let Some(i) = self.claim() {
+        self.word.store(epoch << 32 | n as u64, Ordering::Release);
+        while let Some(i) = self.claim(End::Front) {
             self.run_block(f, i);
         }
         let mut spins = 0u32;
@@ -237,16 +246,20 @@ impl Team {
     /// Claims the next block of the current pass, if one is left. A claim is a
     /// compare-and-swap of the whole word, so it can only succeed for the pass that is
     /// running, before its last block is handed out.
-    fn claim(&self) -> Option<usize> {
+    fn claim(&self, end: End) -> Option<usize> {
         let mut w = self.word.load(Ordering::Acquire);
         loop {
-            let (n, i) = ((w >> 16) & 0xFFFF, w & 0xFFFF);
-            if i >= n {
+            let (front, back) = ((w >> 16) & 0xFFFF, w & 0xFFFF);
+            if front >= back {
                 return None;
             }
+            let (next, i) = match end {
+                End::Front => (w + (1 << 16), front),
+                End::Back => (w - 1, back - 1),
+            };
             match self
                 .word
-                .compare_exchange_weak(w, w + 1, Ordering::AcqRel, Ordering::Acquire)
+                .compare_exchange_weak(w, next, Ordering::AcqRel, Ordering::Acquire)
             {
                 Ok(_) => return Some(i as usize),
                 Err(now) => w = now,
@@ -267,14 +280,17 @@ impl Team {
     /// A helper's loop: claim blocks of whatever pass is running, run other rayon work in
     /// between, until the leader is done.
     fn help(&self) {
+        thread_local!(static HELPING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) });
         self.arrived.fetch_add(1, Ordering::Release);
-        if rayon::current_thread_index() == self.leader {
-            // The leader itself picked this task up: it must not spin on its own passes.
+        if rayon::current_thread_index() == self.leader || HELPING.get() {
+            // The leader itself picked this task up (it must not spin on its own passes), or
+            // a helper did, through `rayon::yield_now`, while already helping.
             return;
         }
+        HELPING.set(true);
         let mut idle = 0u32;
         while !self.quit.load(Ordering::Acquire) {
-            if let Some(i) = self.claim() {
+            if let Some(i) = self.claim(End::Back) {
                 // SAFETY: block i of the running pass is claimed and not done, so the leader
                 // is waiting in `pass` and the closure it published is alive.
                 let f = unsafe { (*self.job.get()).expect("a pass publishes its closure") };
@@ -293,6 +309,7 @@ impl Team {
                 std::thread::yield_now();
             }
         }
+        HELPING.set(false);
     }
 }
 
