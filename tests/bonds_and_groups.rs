@@ -209,3 +209,70 @@ fn bad_bonds_are_refused_naming_the_problem() {
     let e = w.prepare().unwrap_err().to_string();
     assert!(e.contains("bonds"), "{e}");
 }
+
+#[test]
+fn a_stiff_bonded_sheet_is_stable_at_the_default_step() {
+    // A 12 x 12 sheet of spheres 2.5 mm apart (not touching), each bonded to its four
+    // neighbours by bonds ten times stiffer than the contacts, so that the bonds set the step;
+    // every sphere starts with a random velocity and spin. The default step must keep the
+    // sheet's energy bounded, undamped and at the membrane's damping ratio 0.7. The fastest
+    // mode is a shear mode of the bond points that turns neighbouring spheres against each
+    // other (its inverse mass counts both spheres' translation and rotation at the bond
+    // points, 3.5 times the normal mode's), and at β = 0.7 the bond's dashpot, set with the
+    // translational mass, over-damps that mode, which lowers the scheme's limit further.
+    for beta in [0.0, 0.7] {
+        let (dt, e0, e_max) = bonded_sheet_energy(beta);
+        // Undamped and frictionless, the kinetic energy trades with the bonds' elastic energy
+        // (on average half each); an unstable mode grows by orders of magnitude.
+        println!(
+            "beta {beta}: dt {dt:.3e} s; kinetic energy at most {e_max:.3e} J, initially {e0:.3e} J"
+        );
+        assert!(
+            e_max < 2.0 * e0,
+            "beta {beta}: kinetic energy grew from {e0:.3e} to {e_max:.3e} J"
+        );
+    }
+}
+
+/// The bonded sheet of [`a_stiff_bonded_sheet_is_stable_at_the_default_step`] run for 20 000
+/// steps: (step, initial kinetic energy, largest kinetic energy seen), s and J.
+fn bonded_sheet_energy(beta: f64) -> (f64, f64, f64) {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    let mut w = World::new(lunar_dust::dem::WorldParams {
+        gravity_mps2: Vec3::zeros(),
+        ..Default::default()
+    })
+    .unwrap();
+    let m = w.add_material(material(0.0, 0.0, 0.0)).unwrap();
+    let n = 12;
+    let mut ids = Vec::new();
+    for i in 0..n * n {
+        let mut init = BodyInit::at(Vec3::new((i % n) as f64, (i / n) as f64, 0.0) * 2.5e-3);
+        let mut r = || rng.random::<f64>() - 0.5;
+        init.velocity_mps = Vec3::new(r(), r(), r()) * 1e-3;
+        init.angular_velocity_radps = Vec3::new(r(), r(), r());
+        ids.push(w.add_sphere(R, m, init).unwrap());
+    }
+    for i in 0..n * n {
+        if i % n + 1 < n {
+            w.add_bond(ids[i], ids[i + 1], bond(10.0 * KN, beta))
+                .unwrap();
+        }
+        if i + n < n * n {
+            w.add_bond(ids[i], ids[i + n], bond(10.0 * KN, beta))
+                .unwrap();
+        }
+    }
+    w.prepare().unwrap();
+    let (ke0, re0) = w.kinetic_energy();
+    let mut e_max: f64 = 0.0;
+    for _ in 0..200 {
+        if w.run(100).is_err() {
+            return (w.dt_s(), ke0 + re0, f64::INFINITY);
+        }
+        let (ke, re) = w.kinetic_energy();
+        e_max = e_max.max(ke + re);
+    }
+    (w.dt_s(), ke0 + re0, e_max)
+}

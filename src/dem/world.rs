@@ -732,42 +732,75 @@ impl World {
         est
     }
 
-    /// Tightens the step estimate by the bonds: a body's bonds add their stiffness to its
-    /// contacts'. Binary bound per bond `ω² = k·(1/ma + 1/mb)` (the stiffer of kn, ks); the
-    /// critical step of the stiffest-bonded body adds `Σk/m` to the contact mode's `ω²`.
+    /// Tightens the step estimate by the bonds. A bond's normal spring moves the two bond
+    /// points along the line of centres: inverse mass `g = 1/ma + 1/mb`; its shear spring
+    /// moves them apart sideways by translation *and* rotation of both spheres (the bond
+    /// point sits at the radius r): `g = 1/ma + r_a²/Ia + 1/mb + r_b²/Ib`, 3.5 times the
+    /// normal mode's for equal spheres. Each mode has `ω² = k·g` and a damping rate `c·g`;
+    /// the dashpot `c = 2β·sqrt(m_eff·k)` is set with the translational `m_eff`, so a shear
+    /// mode is damped at `β·sqrt(3.5)` (1.3 at β 0.7): over-damped, and the half-step
+    /// scheme's limit for it is then set by the dashpot, `dt < 2/(c·g)` in the limit.
+    /// The step of one mode is `stable_omega_dt(β_mode)/ω` with `β_mode = c·g/(2ω)`.
+    /// Per bond, the smaller of its two modes' steps bounds a user's step. In a network the
+    /// modes add: the default step takes, for each body, the sums over its bonds of `ω²` and
+    /// of the damping rate (a row-sum bound of the network, tight both for one bond and for
+    /// a sheet whose neighbours move in opposition), and adds the worst body's `ω²`-equivalent
+    /// to the contact mode's.
     fn add_bond_modes(&self, est: &mut StepEstimate) {
+        use super::timestep::stable_omega_dt;
         if self.bonds.is_empty() {
             return;
         }
-        let nb = self.bodies.len();
-        let mut k_sum = vec![0.0f64; nb];
+        let (bd, sp) = (&self.bodies, &self.spheres);
+        // A bonded body's inverse mass and its rotational mobility at the bond point r²/I
+        // (bonds join one-sphere bodies: r is that sphere's radius); zero if it is not free.
+        let mobility = |b: usize| -> (f64, f64) {
+            if bd.motion[b] != Motion::Free {
+                return (0.0, 0.0);
+            }
+            let r = sp.kin[bd.sphere_start[b] as usize].radius;
+            (bd.inv_mass[b], r * r * bd.inv_inertia[b].max())
+        };
+        // Stable step of a mode of squared frequency `omega2` and damping rate `rate` (2βω).
+        let step_of = |omega2: f64, rate: f64| -> f64 {
+            if omega2 <= 0.0 {
+                return f64::INFINITY;
+            }
+            let omega = omega2.sqrt();
+            stable_omega_dt(0.5 * rate / omega) / omega
+        };
+        // Per body: sums of its bonds' ω² and damping rates.
+        let mut sums = vec![(0.0f64, 0.0f64); bd.len()];
         let mut worst_bound = (f64::INFINITY, 0usize);
         for k in 0..self.bonds.len() {
             let (ia, ib) = (self.index(self.bonds.a[k]), self.index(self.bonds.b[k]));
             let p = &self.bonds.params[k];
-            let stiff = p.normal_stiffness_n_per_m.max(p.shear_stiffness_n_per_m);
-            k_sum[ia] += stiff;
-            k_sum[ib] += stiff;
-            let inv = self.bodies.inv_mass[ia] + self.bodies.inv_mass[ib];
-            let step = super::timestep::mode_step((stiff * inv).sqrt(), p.damping_ratio);
+            let ((ma, ra), (mb, rb)) = (mobility(ia), mobility(ib));
+            let m_eff = if ma + mb > 0.0 { 1.0 / (ma + mb) } else { 0.0 };
+            let mode = |stiffness: f64, g: f64| {
+                let c = 2.0 * p.damping_ratio * (m_eff * stiffness).sqrt();
+                (stiffness * g, c * g)
+            };
+            let normal = mode(p.normal_stiffness_n_per_m, ma + mb);
+            let shear = mode(p.shear_stiffness_n_per_m, ma + ra + mb + rb);
+            let step = step_of(normal.0, normal.1).min(step_of(shear.0, shear.1));
             if step < worst_bound.0 {
                 worst_bound = (step, k);
+            }
+            let (omega2, rate) = (normal.0.max(shear.0), normal.1.max(shear.1));
+            for b in [ia, ib] {
+                sums[b].0 += omega2;
+                sums[b].1 += rate;
             }
         }
         if worst_bound.0 < est.stable_bound_s {
             est.stable_bound_s = worst_bound.0;
             est.bound_mode = format!("bond {}", worst_bound.1);
         }
-        let beta = self
-            .bonds
-            .params
+        let bond_step = sums
             .iter()
-            .map(|p| p.damping_ratio)
-            .fold(0.0, f64::max);
-        let omega2 = (0..nb)
-            .map(|b| k_sum[b] * self.bodies.inv_mass[b])
-            .fold(0.0, f64::max);
-        let bond_step = super::timestep::mode_step(omega2.sqrt(), beta);
+            .map(|&(omega2, rate)| step_of(omega2, rate))
+            .fold(f64::INFINITY, f64::min);
         if bond_step.is_finite() {
             est.critical_s = 1.0 / (est.critical_s.powi(-2) + bond_step.powi(-2)).sqrt();
         }

@@ -751,18 +751,32 @@ struct Measure {
     volume_m3: f64,
 }
 
-fn measure(world: &World, membrane: &Membrane) -> Measure {
+fn measure(world: &World, membrane: &Membrane) -> DemResult<Measure> {
     let p = membrane.profile(world);
     let (zb, zt) = (bottom_z(world), top_z(world));
     let volume = membrane.volume(&p, zb, zt);
     let radius = (volume / (std::f64::consts::PI * (zt - zb))).sqrt();
-    Measure {
+    let m = Measure {
         sigma1_pa: world.wall_force(TOP).z / (std::f64::consts::PI * radius * radius),
         membrane_pa: membrane.measured_pressure(world, &p),
         radius_m: radius,
         volume_m3: volume,
         profile: p,
+    };
+    // A run that went unstable shows here first (forces of 1e20 N are still finite numbers
+    // to the engine): say so rather than pass a NaN on to the platen servo.
+    if !(m.sigma1_pa.is_finite() && m.membrane_pa.is_finite() && radius.is_finite()) {
+        return Err(model_err(format!(
+            "the specimen's state became non-finite at t = {:.6} s (axial stress {:e} Pa, \
+             membrane pressure {:e} Pa, mean radius {:e} m): the run went unstable; a smaller \
+             time step (or softer membrane bonds) is needed",
+            world.time_s(),
+            m.sigma1_pa,
+            m.membrane_pa,
+            radius
+        )));
     }
+    Ok(m)
 }
 
 /// Runs one triaxial test on `specimen`: consolidation at σ2 and shearing to
@@ -809,7 +823,7 @@ pub fn run(
     loop {
         world.run(every)?;
         steps += every;
-        let m = measure(&world, &membrane);
+        let m = measure(&world, &membrane)?;
         membrane.apply_pressure(&mut world, &m.profile, sigma2)?;
         let e = (m.sigma1_pa - sigma2) / sigma2;
         let v = Vec3::new(0.0, 0.0, servo_velocity(cfg, e));
@@ -854,7 +868,7 @@ pub fn run(
     let (consolidation_steps, consolidation_wall_s) = (steps, started.elapsed().as_secs_f64());
     // Shearing.
     let l = &cfg.loading;
-    let start = measure(&world, &membrane);
+    let start = measure(&world, &membrane)?;
     let z0 = bottom_z(&world);
     let h0 = top_z(&world) - z0;
     let speed = l.axial_strain_rate_per_s * h0;
@@ -877,7 +891,7 @@ pub fn run(
         for _ in 0..updates_per_row {
             world.run(every)?;
             shear_steps += every;
-            let m = measure(&world, &membrane);
+            let m = measure(&world, &membrane)?;
             membrane.apply_pressure(&mut world, &m.profile, sigma2)?;
             let strain = (bottom_z(&world) - z0) / h0;
             for (a, v) in acc.iter_mut().zip([
@@ -904,7 +918,7 @@ pub fn run(
         });
         samples.push(row);
     }
-    let end = measure(&world, &membrane);
+    let end = measure(&world, &membrane)?;
     let escaped = {
         let (zb, zt) = (bottom_z(&world), top_z(&world));
         let reach = end.radius_m * 1.5;
