@@ -131,10 +131,11 @@ pub fn par_max<F: Fn(usize) -> f64 + Sync + Send>(n: usize, f: F) -> f64 {
 /// woken by the next, which costs tens of microseconds on a busy machine and left the second
 /// thread idle for part of every pass. Inside [`with_team`] the other threads spin instead:
 /// the calling thread (the *leader*) runs the step's serial parts and publishes each pass as a
-/// block count and a closure; every thread claims blocks from one atomic counter until none is
-/// left, and the leader returns when all are done. Which thread runs a block never changes
-/// its result. While no pass is running the helpers run any rayon work the leader spawns (the
-/// neighbour rebuild's loops), so nothing else loses them.
+/// block count and a closure; the threads claim blocks from the two ends of one atomic word
+/// (the leader from the front, the helpers from the back) until none is left, and the leader
+/// returns when all are done. Which thread runs a block never changes its result. While no
+/// pass is running the helpers run any rayon work the leader spawns (the neighbour rebuild's
+/// loops), so nothing else loses them. A world of one block runs without helpers.
 pub struct Team {
     /// The current pass: epoch (bits 32..64), the first unclaimed block (16..32) and one past
     /// the last (0..16).
@@ -313,11 +314,11 @@ impl Team {
     }
 }
 
-/// Runs `body` with a [`Team`] of the current rayon pool's threads (the calling thread leads;
-/// call it inside `pool.install`). The helpers spin until `body` returns, so keep `body` to
-/// the run of steps itself.
-pub fn with_team<R: Send>(body: impl FnOnce(&Team) -> R + Send) -> R {
-    let helpers = rayon::current_num_threads().saturating_sub(1);
+/// Runs `body` with a [`Team`] of `threads` of the current rayon pool's threads (at most all
+/// of them; the calling thread leads; call it inside `pool.install`). The helpers spin until
+/// `body` returns, so keep `body` to the run of steps itself.
+pub fn with_team<R: Send>(threads: usize, body: impl FnOnce(&Team) -> R + Send) -> R {
+    let helpers = threads.min(rayon::current_num_threads()).saturating_sub(1);
     let team = Team::new(helpers);
     if helpers == 0 {
         return body(&team);
@@ -368,7 +369,7 @@ mod tests {
     fn team_runs_every_block_once() {
         for threads in [1, 2, 3] {
             pool(threads).install(|| {
-                with_team(|team| {
+                with_team(threads, |team| {
                     assert_eq!(team.threads(), threads);
                     for n in [0, 1, 2, 7, 64, 1000, MAX_PASS_BLOCKS + 3] {
                         let hits: Vec<AtomicUsize> = (0..n).map(|_| AtomicUsize::new(0)).collect();
@@ -390,7 +391,7 @@ mod tests {
     #[test]
     fn team_helpers_take_blocks() {
         pool(2).install(|| {
-            with_team(|team| {
+            with_team(2, |team| {
                 let started = AtomicUsize::new(0);
                 let deadline = std::time::Instant::now() + std::time::Duration::from_secs(30);
                 team.for_each(2, &|_| {
@@ -414,7 +415,7 @@ mod tests {
         for bad in [0, 40, 63] {
             let caught = std::panic::catch_unwind(|| {
                 pool(2).install(|| {
-                    with_team(|team| {
+                    with_team(2, |team| {
                         team.for_each(64, &|i| {
                             if i == bad {
                                 panic!("block {bad}");

@@ -1400,7 +1400,13 @@ impl World {
 
     fn run_on_pool(&mut self, steps: u64) -> DemResult<()> {
         self.prepare()?;
-        with_team(|team| self.run_steps(steps, team))
+        // A world of one force block has nothing to share out: no helper is woken for it.
+        let threads = if self.sums.block_count() > 1 {
+            rayon::current_num_threads()
+        } else {
+            1
+        };
+        with_team(threads, |team| self.run_steps(steps, team))
     }
 
     /// The step loop of [`World::run`] (prepared, on the pool, with its team).
