@@ -180,8 +180,7 @@ enum End {
 /// Most blocks in one pass (the word's 16-bit fields); larger counts run in rounds.
 const MAX_PASS_BLOCKS: usize = 0xFFFF;
 
-/// Idle polls a helper makes before it also yields its core to the OS between polls (so that
-/// an oversubscribed machine is not starved by spinning).
+/// Idle polls a waiting thread spins through before it yields its core between polls.
 const SPINS_BEFORE_YIELD: u32 = 1 << 14;
 
 impl Team {
@@ -230,15 +229,7 @@ impl Team {
         while let Some(i) = self.claim(End::Front) {
             self.run_block(f, i);
         }
-        let mut spins = 0u32;
-        while self.done.load(Ordering::Acquire) < n {
-            spins = spins.saturating_add(1);
-            if spins < SPINS_BEFORE_YIELD {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
-        }
+        wait_until(|| self.done.load(Ordering::Acquire) >= n);
         if self.panicked.load(Ordering::Acquire) {
             panic!("a worker thread panicked in a parallel pass");
         }
@@ -304,13 +295,28 @@ impl Team {
                 continue;
             }
             idle = idle.saturating_add(1);
-            if idle < SPINS_BEFORE_YIELD {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
+            pause(idle);
         }
         HELPING.set(false);
+    }
+}
+
+/// One idle poll of a waiting thread, the `polls`-th in a row: a spin hint at first, then a
+/// yield of the core to the OS (so that an oversubscribed machine is not starved by spinning).
+fn pause(polls: u32) {
+    if polls < SPINS_BEFORE_YIELD {
+        std::hint::spin_loop();
+    } else {
+        std::thread::yield_now();
+    }
+}
+
+/// Polls `ready` until it holds, pausing between polls.
+fn wait_until(ready: impl Fn() -> bool) {
+    let mut polls = 0u32;
+    while !ready() {
+        polls = polls.saturating_add(1);
+        pause(polls);
     }
 }
 
@@ -338,15 +344,7 @@ pub fn with_team<R: Send>(threads: usize, body: impl FnOnce(&Team) -> R + Send) 
         }
         // Wait for the helpers to take their tasks before anything here can wait on rayon
         // work (which could make this thread pick a helper task up itself).
-        let mut spins = 0u32;
-        while team.arrived.load(Ordering::Acquire) < helpers {
-            spins = spins.saturating_add(1);
-            if spins < SPINS_BEFORE_YIELD {
-                std::hint::spin_loop();
-            } else {
-                std::thread::yield_now();
-            }
-        }
+        wait_until(|| team.arrived.load(Ordering::Acquire) >= helpers);
         body(team)
     })
 }
