@@ -20,6 +20,7 @@
 //! | [`timestep`] | stable bound and default step |
 //! | [`activity`] | sleeping and waking |
 //! | [`world`] | the step pipeline |
+//! | [`parallel`] | the thread team of a run, disjoint writes, fixed-order sums |
 //! | [`checkpoint`] | save / load with contact history |
 
 pub mod activity;
