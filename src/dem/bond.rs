@@ -30,6 +30,12 @@ pub struct BondParams {
 }
 
 impl BondParams {
+    /// Dashpot coefficient of the spring of `stiffness` between bodies of effective mass
+    /// `m_eff`, N·s/m: `c = 2β·sqrt(m_eff·k)` (the law and the step estimate use this one).
+    pub fn dashpot(&self, m_eff_kg: f64, stiffness: f64) -> f64 {
+        2.0 * self.damping_ratio * (m_eff_kg * stiffness).sqrt()
+    }
+
     /// Checks every field; `what` names the bond in the error.
     pub fn validate(&self, what: &str) -> DemResult<()> {
         for (name, v) in [
@@ -133,8 +139,8 @@ pub(crate) fn bond_pass(
             }
         }
         *xi += vt * dt_s;
-        let cn = 2.0 * p.damping_ratio * (m_eff * p.normal_stiffness_n_per_m).sqrt();
-        let cs = 2.0 * p.damping_ratio * (m_eff * p.shear_stiffness_n_per_m).sqrt();
+        let cn = p.dashpot(m_eff, p.normal_stiffness_n_per_m);
+        let cs = p.dashpot(m_eff, p.shear_stiffness_n_per_m);
         let f_normal = n * (p.normal_stiffness_n_per_m * (len - bonds.rest_length_m[k]) + cn * vn);
         let f_shear = *xi * p.shear_stiffness_n_per_m + vt * cs;
         // Force on a; b takes the opposite.

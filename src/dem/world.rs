@@ -747,7 +747,7 @@ impl World {
     /// a sheet whose neighbours move in opposition), and adds the worst body's `ω²`-equivalent
     /// to the contact mode's.
     fn add_bond_modes(&self, est: &mut StepEstimate) {
-        use super::timestep::stable_omega_dt;
+        use super::timestep::mode_step;
         if self.bonds.is_empty() {
             return;
         }
@@ -767,20 +767,17 @@ impl World {
                 return f64::INFINITY;
             }
             let omega = omega2.sqrt();
-            stable_omega_dt(0.5 * rate / omega) / omega
+            mode_step(omega, 0.5 * rate / omega)
         };
         // Per body: sums of its bonds' ω² and damping rates.
-        let mut sums = vec![(0.0f64, 0.0f64); bd.len()];
+        let mut body_modes = vec![(0.0f64, 0.0f64); bd.len()];
         let mut worst_bound = (f64::INFINITY, 0usize);
         for k in 0..self.bonds.len() {
             let (ia, ib) = (self.index(self.bonds.a[k]), self.index(self.bonds.b[k]));
             let p = &self.bonds.params[k];
             let ((ma, ra), (mb, rb)) = (mobility(ia), mobility(ib));
             let m_eff = if ma + mb > 0.0 { 1.0 / (ma + mb) } else { 0.0 };
-            let mode = |stiffness: f64, g: f64| {
-                let c = 2.0 * p.damping_ratio * (m_eff * stiffness).sqrt();
-                (stiffness * g, c * g)
-            };
+            let mode = |stiffness: f64, g: f64| (stiffness * g, p.dashpot(m_eff, stiffness) * g);
             let normal = mode(p.normal_stiffness_n_per_m, ma + mb);
             let shear = mode(p.shear_stiffness_n_per_m, ma + ra + mb + rb);
             let step = step_of(normal.0, normal.1).min(step_of(shear.0, shear.1));
@@ -789,15 +786,15 @@ impl World {
             }
             let (omega2, rate) = (normal.0.max(shear.0), normal.1.max(shear.1));
             for b in [ia, ib] {
-                sums[b].0 += omega2;
-                sums[b].1 += rate;
+                body_modes[b].0 += omega2;
+                body_modes[b].1 += rate;
             }
         }
         if worst_bound.0 < est.stable_bound_s {
             est.stable_bound_s = worst_bound.0;
             est.bound_mode = format!("bond {}", worst_bound.1);
         }
-        let bond_step = sums
+        let bond_step = body_modes
             .iter()
             .map(|&(omega2, rate)| step_of(omega2, rate))
             .fold(f64::INFINITY, f64::min);
