@@ -61,3 +61,67 @@ fn stepping_one_at_a_time_equals_one_long_run() {
     assert_eq!(a.time_s(), b.time_s());
     assert!(a.bodies().vel.iter().any(|v| *v != Vec3::zeros()));
 }
+
+/// Loose spheres (the free-sphere loop of a run's inner steps) against the same world stepped
+/// one step at a time (the general body path of a run's first and last step): a jittered
+/// lattice of 400 touching spheres in a closed box whose floor rises, some of them bonded into
+/// chains, one with an applied force. Every state word must agree, bit for bit.
+#[test]
+fn loose_spheres_in_a_long_run_equal_single_steps() {
+    use lunar_dust::dem::{BodyId, BodyInit, BondParams, Wall};
+    let build = |bonded: bool| {
+        let mut w = World::new(lunar_dust::dem::WorldParams::default()).unwrap();
+        let mat = w.add_material(material(0.7, 0.3, 0.3)).unwrap();
+        // A closed box the lattice just fills, so that its contacts persist.
+        let hi = Vec3::new(
+            2e-3 + 9.0 * 1.99e-3,
+            2e-3 + 9.0 * 1.99e-3,
+            1.99e-3 + 3.0 * 1.99e-3,
+        );
+        for wall in Wall::container(Vec3::zeros(), hi, false, mat) {
+            w.add_wall(wall).unwrap();
+        }
+        let mut ids: Vec<BodyId> = Vec::new();
+        for i in 0..400 {
+            let (x, y, z) = ((i % 10) as f64, ((i / 10) % 10) as f64, (i / 100) as f64);
+            // Neighbours overlap by 10-22 µm: the lattice pushes itself apart at once.
+            let jitter = ((i * 7919) % 13) as f64 * 1e-6;
+            let mut init = BodyInit::at(Vec3::new(
+                1e-3 + 1.99e-3 * x + jitter,
+                1e-3 + 1.99e-3 * y,
+                0.995e-3 + 1.99e-3 * z,
+            ));
+            init.velocity_mps = Vec3::new(0.01 * jitter / 1e-6, -0.02, -0.05);
+            ids.push(w.add_sphere(R, mat, init).unwrap());
+        }
+        if bonded {
+            for i in (0..40).step_by(2) {
+                let p = BondParams {
+                    normal_stiffness_n_per_m: 1e4,
+                    shear_stiffness_n_per_m: 1e4,
+                    damping_ratio: 0.5,
+                };
+                w.add_bond(ids[i], ids[i + 1], p).unwrap();
+            }
+        }
+        w.set_applied_force(ids[123], Vec3::new(1e-5, 0.0, 2e-5))
+            .unwrap();
+        // The floor (the container's first wall) rises slowly.
+        w.set_wall_velocity(0, Vec3::new(0.0, 0.0, 0.01)).unwrap();
+        w
+    };
+    for bonded in [false, true] {
+        let (mut a, mut b) = (build(bonded), build(bonded));
+        a.run(600).unwrap();
+        for _ in 0..600 {
+            b.step().unwrap();
+        }
+        assert_eq!(snapshot(&a), snapshot(&b), "bonded: {bonded}");
+        assert!(
+            a.touching_pairs() > 100,
+            "too few contacts: {}",
+            a.touching_pairs()
+        );
+        assert!(a.touching_wall_pairs() > 50, "{}", a.touching_wall_pairs());
+    }
+}

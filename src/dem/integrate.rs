@@ -11,6 +11,8 @@
 use nalgebra::{Quaternion, UnitQuaternion};
 
 use super::Vec3;
+use super::body::SphereKin;
+use super::forces::SphereSum;
 
 /// Half-angles below which [`series_cos_sin`] is used.
 const SERIES_HALF_ANGLE: f64 = 5e-3;
@@ -175,6 +177,126 @@ pub fn prescribed_rotation(q: &UnitQuaternion<f64>, omega: &Vec3, h: f64) -> Uni
 pub fn rotational_energy(q: &UnitQuaternion<f64>, l: &Vec3, inv_inertia: &Vec3) -> f64 {
     let pi = q.inverse_transform_vector(l);
     0.5 * pi.component_mul(&pi).dot(inv_inertia)
+}
+
+/// The running maximum of how far spheres have moved past their rebuild trigger,
+/// `max(worst, |x − x_build| − clearance/2)` with `d2 = |x − x_build|²` (a NaN gives +∞). The
+/// square root is skipped when `d2` is clearly below `(worst + clearance/2)²`: the margin,
+/// 1e-12 of the magnitudes, exceeds every rounding error, so the maximum is the plain one.
+#[inline(always)]
+pub(crate) fn past_trigger(worst: f64, d2: f64, half_clearance_m: f64) -> f64 {
+    let u = (worst + half_clearance_m) - 1e-12 * (half_clearance_m + worst.abs());
+    if u > 0.0 && d2 < u * u {
+        return worst;
+    }
+    let e = d2.sqrt() - half_clearance_m;
+    if e.is_nan() {
+        f64::INFINITY
+    } else {
+        worst.max(e)
+    }
+}
+
+/// A run of consecutive free one-sphere bodies `b0..` (their spheres `s0..`, one each, in the
+/// same order), the state of one close-and-open body pass over them: every slice is the run's.
+pub(crate) struct FreeSphereRun<'a> {
+    /// The spheres' kinematics records (their state during a run of steps).
+    pub kin: &'a mut [SphereKin],
+    /// Contact force and torque totals of the last force pass.
+    pub sums: &'a [SphereSum],
+    /// Applied force on each body, N.
+    pub applied: &'a [Vec3],
+    /// Mass of each body, kg.
+    pub mass: &'a [f64],
+    /// 1/m, 1/kg.
+    pub inv_mass: &'a [f64],
+    /// Reciprocal principal moments, 1/(kg m²) (a sphere is isotropic: `.x` is used).
+    pub inv_inertia: &'a [Vec3],
+    /// Bond force and torque totals, when the world has bonds.
+    pub bonds: Option<(&'a [Vec3], &'a [Vec3])>,
+    /// Positions at the last neighbour build and clearances, when there is a build.
+    pub build: Option<(&'a [Vec3], &'a [f64])>,
+}
+
+/// The close of one step and the open of the next for a run of free spheres (see
+/// [`FreeSphereRun`]): `v += F·dt/2m` twice around the step boundary, `x += v·dt`, the same for
+/// `ω` with `T·dt/2I`; the same arithmetic, in the same order, as the body pass's general path
+/// for such a body, in one tight loop (no per-body dispatch). Returns the running maximum of
+/// the rebuild excess ([`past_trigger`], from `worst`) and whether a velocity became
+/// non-finite.
+pub(crate) fn kick_drift_free_spheres(
+    run: FreeSphereRun,
+    gravity_mps2: Vec3,
+    dt_s: f64,
+    worst: f64,
+) -> (f64, bool) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        #[target_feature(enable = "avx2")]
+        fn wide(run: FreeSphereRun, g: Vec3, dt: f64, worst: f64) -> (f64, bool) {
+            kick_drift::<false, true>(run, g, dt, worst)
+        }
+        if run.bonds.is_none() && run.build.is_some() {
+            // SAFETY: the processor has AVX2.
+            return unsafe { wide(run, gravity_mps2, dt_s, worst) };
+        }
+    }
+    match (run.bonds.is_some(), run.build.is_some()) {
+        (false, true) => kick_drift::<false, true>(run, gravity_mps2, dt_s, worst),
+        (false, false) => kick_drift::<false, false>(run, gravity_mps2, dt_s, worst),
+        (true, true) => kick_drift::<true, true>(run, gravity_mps2, dt_s, worst),
+        (true, false) => kick_drift::<true, false>(run, gravity_mps2, dt_s, worst),
+    }
+}
+
+#[inline(always)]
+fn kick_drift<const BONDS: bool, const BUILD: bool>(
+    run: FreeSphereRun,
+    g: Vec3,
+    dt: f64,
+    mut worst: f64,
+) -> (f64, bool) {
+    let half_dt = 0.5 * dt;
+    let n = run.kin.len();
+    let (sums, applied, mass) = (&run.sums[..n], &run.applied[..n], &run.mass[..n]);
+    let (inv_mass, inv_inertia) = (&run.inv_mass[..n], &run.inv_inertia[..n]);
+    let none: (&[Vec3], &[Vec3]) = (&[], &[]);
+    let (bond_f, bond_t) = run.bonds.unwrap_or(none);
+    let nothing: (&[Vec3], &[f64]) = (&[], &[]);
+    let (at_build, clearance) = run.build.unwrap_or(nothing);
+    if BONDS {
+        assert!(bond_f.len() >= n && bond_t.len() >= n);
+    }
+    if BUILD {
+        assert!(at_build.len() >= n && clearance.len() >= n);
+    }
+    let mut bad = false;
+    for (i, k) in run.kin.iter_mut().enumerate() {
+        let sum = &sums[i];
+        let (mut f, mut tq) = (applied[i] + g * mass[i] + sum.force(), sum.torque());
+        if BONDS {
+            f += bond_f[i];
+            tq += bond_t[i];
+        }
+        let (a_h, alpha_h) = (inv_mass[i] * half_dt, inv_inertia[i].x * half_dt);
+        let (mut v_s, mut w_s) = (k.vel, k.omega);
+        v_s += f * a_h;
+        w_s += tq * alpha_h;
+        let s = v_s + w_s;
+        bad |= !(s.x + s.y + s.z).is_finite();
+        v_s += f * a_h;
+        let p_s = k.pos + v_s * dt;
+        w_s += tq * alpha_h;
+        (k.pos, k.vel, k.omega) = (p_s, v_s, w_s);
+        if BUILD {
+            worst = past_trigger(
+                worst,
+                (p_s - at_build[i]).norm_squared(),
+                0.5 * clearance[i],
+            );
+        }
+    }
+    (worst, bad)
 }
 
 #[cfg(test)]

@@ -31,8 +31,8 @@ use super::error::{
 };
 use super::forces::{ForceInput, SphereSum, SphereSums, contact_pass};
 use super::integrate::{
-    angular_speed_squared, angular_velocity, free_rotation_lanes, prescribed_rotation,
-    rotational_energy,
+    FreeSphereRun, angular_speed_squared, angular_velocity, free_rotation_lanes,
+    kick_drift_free_spheres, past_trigger, prescribed_rotation, rotational_energy,
 };
 use super::material::{Material, MaterialId, MaterialTable};
 use super::neighbor::{BuildInput, ContactLists, LevelSet};
@@ -229,24 +229,6 @@ pub struct World {
     counters: Counters,
     pool: Arc<rayon::ThreadPool>,
     threads: usize,
-}
-
-/// The running maximum of how far spheres have moved past their rebuild trigger,
-/// `max(worst, |x − x_build| − clearance/2)` with `d2 = |x − x_build|²` (a NaN gives +∞). The
-/// square root is skipped when `d2` is clearly below `(worst + clearance/2)²`: the margin,
-/// 1e-12 of the magnitudes, exceeds every rounding error, so the maximum is the plain one.
-#[inline(always)]
-fn past_trigger(worst: f64, d2: f64, half_clearance_m: f64) -> f64 {
-    let u = (worst + half_clearance_m) - 1e-12 * (half_clearance_m + worst.abs());
-    if u > 0.0 && d2 < u * u {
-        return worst;
-    }
-    let e = d2.sqrt() - half_clearance_m;
-    if e.is_nan() {
-        f64::INFINITY
-    } else {
-        worst.max(e)
-    }
 }
 
 fn build_pool(threads: usize) -> DemResult<Arc<rayon::ThreadPool>> {
@@ -1219,6 +1201,10 @@ impl World {
                 Some(place_spheres(b, worst))
             }
         };
+        // The close of a step and the open of the next, as inside a run: free spheres take
+        // the tight loop of [`kick_drift_free_spheres`] (the same arithmetic as `body_step`).
+        let close_open = pass.gather && pass.final_kick && pass.drift;
+        let plain = |b: usize| single[b] && motion[b] == Motion::Free;
         let block_task = |blk: usize| -> f64 {
             let bodies = &awake[awake_block[blk] as usize..awake_block[blk + 1] as usize];
             if bodies.is_empty() {
@@ -1254,11 +1240,47 @@ impl World {
             let mut worst = f64::NEG_INFINITY;
             let mut turning = [0u32; TURN_LANES];
             let mut n = 0;
-            for &b in bodies {
-                match body_step(b as usize, worst) {
+            let mut at = 0;
+            while at < bodies.len() {
+                let b = bodies[at] as usize;
+                if close_open && plain(b) {
+                    // A run of consecutive free spheres (the bulk of a bed): one tight loop.
+                    let mut len = 1;
+                    while bodies
+                        .get(at + len)
+                        .is_some_and(|&c| c as usize == b + len && plain(c as usize))
+                    {
+                        len += 1;
+                    }
+                    let (bs, ss) = (b..b + len, sstart[b] as usize..sstart[b] as usize + len);
+                    // SAFETY: these bodies and their spheres belong to this block, which only
+                    // this task touches.
+                    let run = unsafe {
+                        FreeSphereRun {
+                            kin: kin.slice(ss.clone()),
+                            sums: &*sums.slice(ss.clone()),
+                            applied: &applied[bs.clone()],
+                            mass: &mass[bs.clone()],
+                            inv_mass: &inv_mass[bs.clone()],
+                            inv_inertia: &inv_inertia[bs.clone()],
+                            bonds: has_bonds.then(|| (&bond_f[bs.clone()], &bond_t[bs.clone()])),
+                            build: have_build
+                                .then(|| (&pos_at_build[ss.clone()], &clearance[ss.clone()])),
+                        }
+                    };
+                    let (w, nonfinite) = kick_drift_free_spheres(run, g, dt, worst);
+                    worst = w;
+                    if nonfinite {
+                        bad.store(true, Ordering::Relaxed);
+                    }
+                    at += len;
+                    continue;
+                }
+                at += 1;
+                match body_step(b, worst) {
                     Some(e) => worst = e,
                     None => {
-                        turning[n] = b;
+                        turning[n] = b as u32;
                         n += 1;
                         if n == TURN_LANES {
                             worst = turn(&turning, worst);
