@@ -363,14 +363,9 @@ impl CrossView<'_> {
 /// A group gathered into lanes: the owners' kinematics, the partners', the pairs' histories.
 type Gathered<const N: usize> = (KinLanes<Lanes<N>>, KinLanes<Lanes<N>>, V3<Lanes<N>>);
 
-/// Phase 2's gather, column by column: any width, any processor. Lane `l` holds owner
-/// `idx[l].0`, partner `idx[l].1` and history slot `idx[l].2`.
+/// The kinematics of spheres `s` (one per lane), column by column: any width, any processor.
 #[inline(always)]
-fn column_gather<const N: usize>(
-    kin: &[SphereKin],
-    xis: &[Vec3],
-    idx: &[(usize, usize, usize); N],
-) -> Gathered<N> {
+fn column_side<const N: usize>(kin: &[SphereKin], s: &[usize; N]) -> KinLanes<Lanes<N>> {
     #[inline(always)]
     fn col<const N: usize>(
         kin: &[SphereKin],
@@ -379,29 +374,39 @@ fn column_gather<const N: usize>(
     ) -> Lanes<N> {
         Lanes(std::array::from_fn(|l| f(&kin[s[l]])))
     }
-    let side = |s: [usize; N]| KinLanes {
+    KinLanes {
         pos: V3::new(
-            col(kin, &s, |k| k.pos.x),
-            col(kin, &s, |k| k.pos.y),
-            col(kin, &s, |k| k.pos.z),
+            col(kin, s, |k| k.pos.x),
+            col(kin, s, |k| k.pos.y),
+            col(kin, s, |k| k.pos.z),
         ),
-        radius: col(kin, &s, |k| k.radius),
+        radius: col(kin, s, |k| k.radius),
         vel: V3::new(
-            col(kin, &s, |k| k.vel.x),
-            col(kin, &s, |k| k.vel.y),
-            col(kin, &s, |k| k.vel.z),
+            col(kin, s, |k| k.vel.x),
+            col(kin, s, |k| k.vel.y),
+            col(kin, s, |k| k.vel.z),
         ),
         omega: V3::new(
-            col(kin, &s, |k| k.omega.x),
-            col(kin, &s, |k| k.omega.y),
-            col(kin, &s, |k| k.omega.z),
+            col(kin, s, |k| k.omega.x),
+            col(kin, s, |k| k.omega.y),
+            col(kin, s, |k| k.omega.z),
         ),
-        inv_mass: col(kin, &s, |k| k.inv_mass),
-    };
+        inv_mass: col(kin, s, |k| k.inv_mass),
+    }
+}
+
+/// Phase 2's gather, column by column: any width, any processor. Lane `l` holds owner
+/// `idx[l].0`, partner `idx[l].1` and history slot `idx[l].2`.
+#[inline(always)]
+fn column_gather<const N: usize>(
+    kin: &[SphereKin],
+    xis: &[Vec3],
+    idx: &[(usize, usize, usize); N],
+) -> Gathered<N> {
     let c = |c: usize| Lanes::<N>(std::array::from_fn(|l| xis[idx[l].2][c]));
     (
-        side(idx.map(|t| t.0)),
-        side(idx.map(|t| t.1)),
+        column_side(kin, &idx.map(|t| t.0)),
+        column_side(kin, &idx.map(|t| t.1)),
         V3::new(c(0), c(1), c(2)),
     )
 }
@@ -433,11 +438,48 @@ macro_rules! transpose4 {
     }};
 }
 
+/// The kinematics of spheres `$sphere` (an array of `$n` indices, 4 or 8) with AVX2, the
+/// same values as [`column_side`]: each record is read as three 32-byte rows and transposed in
+/// registers (instead of 11 scalar loads and inserts per lane). A macro so that it expands
+/// inside the AVX2 functions and closures that use it (it needs their target feature).
+#[cfg(target_arch = "x86_64")]
+macro_rules! avx2_side {
+    ($n:literal, $kin:expr, $sphere:expr) => {{
+        use std::arch::x86_64::*;
+        let (kin, sphere): (&[SphereKin], [usize; $n]) = ($kin, $sphere);
+        /// Groups of four lanes.
+        const H: usize = $n / 4;
+        // SAFETY: H 4-lane vectors are $n f64 in lane order.
+        let join = |c: [__m256d; H]| {
+            Lanes::<$n>(unsafe { std::mem::transmute::<[__m256d; H], [f64; $n]>(c) })
+        };
+        // SphereKin is repr(C): pos (bytes 0-23), radius (24), vel (32-55), omega (56-79),
+        // inv_mass (80-87); rows at 0, 32 and 56 cover it without reading past the record.
+        let rows = |h: usize, at: usize| {
+            let row = |l: usize| {
+                let r: *const SphereKin = &kin[sphere[4 * h + l]];
+                // SAFETY: bytes at..at + 32 lie inside the 88-byte record.
+                unsafe { _mm256_loadu_pd(r.cast::<u8>().add(at).cast::<f64>()) }
+            };
+            transpose4!(row(0), row(1), row(2), row(3))
+        };
+        let q: [[[__m256d; 4]; 3]; H] =
+            std::array::from_fn(|h| [rows(h, 0), rows(h, 32), rows(h, 56)]);
+        let c = |r: usize, c: usize| join(std::array::from_fn(|h| q[h][r][c]));
+        KinLanes {
+            pos: V3::new(c(0, 0), c(0, 1), c(0, 2)),
+            radius: c(0, 3),
+            vel: V3::new(c(1, 0), c(1, 1), c(1, 2)),
+            omega: V3::new(c(2, 0), c(2, 1), c(2, 2)),
+            inv_mass: c(2, 3),
+        }
+    }};
+}
+
 /// Phase 2's gather with AVX2 for 4 or 8 lanes (`$n`), the same values as [`column_gather`]:
-/// each sphere record is read as three 32-byte rows and transposed in registers (instead of 11
-/// scalar loads and inserts per lane and side), each history's x and y as one 16-byte load. A
-/// closure expression, written inside the AVX2 kernels so that it inherits their target
-/// feature and is inlined there.
+/// both sides by [`avx2_side`], each history's x and y as one 16-byte load. A closure
+/// expression, written inside the AVX2 kernels so that it inherits their target feature and
+/// is inlined there.
 #[cfg(target_arch = "x86_64")]
 macro_rules! avx2_gather {
     ($n:literal) => {
@@ -449,32 +491,6 @@ macro_rules! avx2_gather {
             let join = |c: [__m256d; H]| {
                 Lanes::<$n>(unsafe { std::mem::transmute::<[__m256d; H], [f64; $n]>(c) })
             };
-            // SphereKin is repr(C): pos (bytes 0-23), radius (24), vel (32-55), omega
-            // (56-79), inv_mass (80-87); rows at 0, 32 and 56 cover it without reading past
-            // the record.
-            macro_rules! side {
-                ($sphere:expr) => {{
-                    let sphere: [usize; $n] = $sphere;
-                    let rows = |h: usize, at: usize| {
-                        let row = |l: usize| {
-                            let r: *const SphereKin = &kin[sphere[4 * h + l]];
-                            // SAFETY: bytes at..at + 32 lie inside the 88-byte record.
-                            unsafe { _mm256_loadu_pd(r.cast::<u8>().add(at).cast::<f64>()) }
-                        };
-                        transpose4!(row(0), row(1), row(2), row(3))
-                    };
-                    let q: [[[__m256d; 4]; 3]; H] =
-                        std::array::from_fn(|h| [rows(h, 0), rows(h, 32), rows(h, 56)]);
-                    let c = |r: usize, c: usize| join(std::array::from_fn(|h| q[h][r][c]));
-                    KinLanes {
-                        pos: V3::new(c(0, 0), c(0, 1), c(0, 2)),
-                        radius: c(0, 3),
-                        vel: V3::new(c(1, 0), c(1, 1), c(1, 2)),
-                        omega: V3::new(c(2, 0), c(2, 1), c(2, 2)),
-                        inv_mass: c(2, 3),
-                    }
-                }};
-            }
             // History: x and y of slots l and l + 2 in one register, then interleaved.
             let xy = |l: usize| {
                 let (a, b) = (&xis[idx[l].2], &xis[idx[l + 2].2]);
@@ -487,8 +503,8 @@ macro_rules! avx2_gather {
             });
             let z = Lanes(std::array::from_fn(|l| xis[idx[l].2].z));
             (
-                side!(idx.map(|t| t.0)),
-                side!(idx.map(|t| t.1)),
+                avx2_side!($n, kin, idx.map(|t| t.0)),
+                avx2_side!($n, kin, idx.map(|t| t.1)),
                 V3::new(
                     join(std::array::from_fn(|h| hx[h].0)),
                     join(std::array::from_fn(|h| hx[h].1)),
@@ -595,6 +611,28 @@ fn sphere_pair<T: Real>(
     [f, arm_a.cross(f), arm_b.cross(f), xi_new]
 }
 
+/// The law's material parameters per lane, `(kn, ks, mu, normal and tangential dashpot
+/// coefficients)`: broadcast when every contact has the one material pair (`uniform`, the
+/// common case), else gathered lane by lane (`pair(l)`).
+#[inline(always)]
+fn material_lanes<const N: usize>(
+    uniform: Option<&PairParams>,
+    pair: impl Fn(usize) -> PairParams,
+) -> (Lanes<N>, Lanes<N>, Lanes<N>, Lanes<N>, Lanes<N>) {
+    let params: [PairParams; N] = match uniform {
+        Some(p) => [*p; N],
+        None => std::array::from_fn(pair),
+    };
+    let lanes = |c: fn(&PairParams) -> f64| Lanes(std::array::from_fn(|l| c(&params[l])));
+    (
+        lanes(|p| p.kn),
+        lanes(|p| p.ks),
+        lanes(|p| p.mu),
+        lanes(|p| p.normal_dashpot_coef),
+        lanes(|p| p.tangential_dashpot_coef),
+    )
+}
+
 /// Phase 2 of a block: the law on the touching pairs, `N` at a time; results are applied in
 /// pair order, so the sums are the same as one at a time.
 #[inline(always)]
@@ -625,35 +663,10 @@ fn touching_pairs_lanes<const N: usize>(
             *slot = (owner[k] as usize, partner[k] as usize, k - ps);
         }
         let (a, b, xi) = gather(kin, xis, &idx);
-        // The law's parameters per lane, gathered only when the materials differ.
-        let law: [[f64; 5]; N] = match &uniform {
-            Some(_) => [[0.0; 5]; N],
-            None => std::array::from_fn(|l| {
-                let p = inp
-                    .materials
-                    .pair(inp.material[idx[l].0], inp.material[idx[l].1]);
-                [
-                    p.kn,
-                    p.ks,
-                    p.mu,
-                    p.normal_dashpot_coef,
-                    p.tangential_dashpot_coef,
-                ]
-            }),
-        };
-        let coef = match &uniform {
-            Some(p) => (
-                Lanes::splat(p.kn),
-                Lanes::splat(p.ks),
-                Lanes::splat(p.mu),
-                Lanes::splat(p.normal_dashpot_coef),
-                Lanes::splat(p.tangential_dashpot_coef),
-            ),
-            None => {
-                let c = |c: usize| Lanes(std::array::from_fn(|l| law[l][c]));
-                (c(0), c(1), c(2), c(3), c(4))
-            }
-        };
+        let coef = material_lanes(uniform.as_ref(), |l| {
+            *inp.materials
+                .pair(inp.material[idx[l].0], inp.material[idx[l].1])
+        });
         let out = sphere_pair(&a, &b, xi, coef, Lanes::splat(inp.dt_s), inp.law);
         // One contact after the other: force and torque on the owner, on the partner (or its
         // cross share), the history.
@@ -676,7 +689,8 @@ fn touching_pairs_lanes<const N: usize>(
 
 /// The law on a block's touching wall contacts, `N` at a time, applied in slot order (so the
 /// sums are the same as one at a time): each slot's force and history, the sphere's force and
-/// torque (`bs`: the block's sums, from sphere `lo`).
+/// torque (`bs`: the block's sums, from sphere `lo`). `side` gathers the spheres' kinematics
+/// and `rows` turns the results into rows, as for the pairs.
 #[inline(always)]
 fn wall_contacts_lanes<const N: usize>(
     touch: &[WallTouch],
@@ -684,15 +698,21 @@ fn wall_contacts_lanes<const N: usize>(
     lo: usize,
     bs: &mut [SphereSum],
     inp: &ForceInput,
+    side: impl Fn(&[SphereKin], [usize; N]) -> KinLanes<Lanes<N>>,
+    rows: impl Fn(&Results<N>) -> Rows<N>,
 ) {
     let kin = inp.kin;
     let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
+    // Most walls stand still (a floor, a container): then no lane's wall velocity is gathered.
+    let walls_still = inp
+        .walls
+        .iter()
+        .all(|w| w.velocity_mps.iter().all(|c| c.to_bits() == 0));
     for group in touch.chunks(N) {
         let at: [&WallTouch; N] = std::array::from_fn(|l| &group[l.min(group.len() - 1)]);
-        let sphere: [usize; N] =
-            std::array::from_fn(|l| slots[at[l].slot as usize].sphere as usize);
-        let wall: [&Wall; N] =
-            std::array::from_fn(|l| &inp.walls[slots[at[l].slot as usize].wall as usize]);
+        let slot: [&WallSlot; N] = std::array::from_fn(|l| &slots[at[l].slot as usize]);
+        let sphere: [usize; N] = std::array::from_fn(|l| slot[l].sphere as usize);
+        let wall: [&Wall; N] = std::array::from_fn(|l| &inp.walls[slot[l].wall as usize]);
         macro_rules! lanes {
             ($l:ident => $e:expr) => {
                 Lanes::<N>(std::array::from_fn(|$l| $e))
@@ -704,57 +724,71 @@ fn wall_contacts_lanes<const N: usize>(
             lanes!(l => at[l].normal.z),
         );
         let overlap = lanes!(l => at[l].overlap_m);
-        let radius = lanes!(l => kin[sphere[l]].radius);
-        let vel = V3::new(
-            lanes!(l => kin[sphere[l]].vel.x),
-            lanes!(l => kin[sphere[l]].vel.y),
-            lanes!(l => kin[sphere[l]].vel.z),
-        );
-        let omega = V3::new(
-            lanes!(l => kin[sphere[l]].omega.x),
-            lanes!(l => kin[sphere[l]].omega.y),
-            lanes!(l => kin[sphere[l]].omega.z),
-        );
-        let wall_vel = V3::new(
-            lanes!(l => wall[l].velocity_mps.x),
-            lanes!(l => wall[l].velocity_mps.y),
-            lanes!(l => wall[l].velocity_mps.z),
-        );
+        let k = side(kin, sphere);
+        let wall_vel = if walls_still {
+            V3::new(Lanes::splat(0.0), Lanes::splat(0.0), Lanes::splat(0.0))
+        } else {
+            V3::new(
+                lanes!(l => wall[l].velocity_mps.x),
+                lanes!(l => wall[l].velocity_mps.y),
+                lanes!(l => wall[l].velocity_mps.z),
+            )
+        };
         let xi = V3::new(
-            lanes!(l => slots[at[l].slot as usize].xi.x),
-            lanes!(l => slots[at[l].slot as usize].xi.y),
-            lanes!(l => slots[at[l].slot as usize].xi.z),
+            lanes!(l => slot[l].xi.x),
+            lanes!(l => slot[l].xi.y),
+            lanes!(l => slot[l].xi.z),
         );
-        let pair = |l: usize| match &uniform {
-            Some(p) => *p,
-            None => *inp
-                .materials
-                .pair(inp.material[sphere[l]], wall[l].material),
-        };
-        let params: [PairParams; N] = std::array::from_fn(pair);
+        let (kn, ks, mu, cn_coef, cs_coef) = material_lanes(uniform.as_ref(), |l| {
+            *inp.materials
+                .pair(inp.material[sphere[l]], wall[l].material)
+        });
         // The wall does not move under forces: m_eff is the sphere's mass.
-        let sqrt_m_eff = sqrt_effective_mass(lanes!(l => kin[sphere[l]].inv_mass));
+        let sqrt_m_eff = sqrt_effective_mass(k.inv_mass);
         let p = LawParams {
-            kn: lanes!(l => params[l].kn),
-            ks: lanes!(l => params[l].ks),
-            mu: lanes!(l => params[l].mu),
-            cn: lanes!(l => params[l].normal_dashpot_coef) * sqrt_m_eff,
-            cs: lanes!(l => params[l].tangential_dashpot_coef) * sqrt_m_eff,
+            kn,
+            ks,
+            mu,
+            cn: cn_coef * sqrt_m_eff,
+            cs: cs_coef * sqrt_m_eff,
         };
-        let arm = n.scale(-(radius - Lanes::splat(0.5) * overlap));
-        let v_rel = (vel + omega.cross(arm)) - wall_vel;
+        let arm = n.scale(-(k.radius - Lanes::splat(0.5) * overlap));
+        let v_rel = (k.vel + k.omega.cross(arm)) - wall_vel;
         let (f, xn) = spring_dashpot(n, overlap, v_rel, xi, &p, Lanes::splat(inp.dt_s), inp.law);
         let tq = arm.cross(f);
-        for (l, t) in group.iter().enumerate() {
-            let get = |v: &V3<Lanes<N>>| Vec3::new(v.x.0[l], v.y.0[l], v.z.0[l]);
+        let lane_rows = rows(&[f, tq, xn, xn]);
+        for (t, [f, tq, xn, _]) in group.iter().zip(&lane_rows) {
             let slot = &mut slots[t.slot as usize];
-            (slot.xi, slot.force) = (get(&xn), get(&f));
-            bs[slot.sphere as usize - lo].add(&slot.force, &get(&tq));
+            slot.xi = Vec3::new(xn[0], xn[1], xn[2]);
+            slot.force = Vec3::new(f[0], f[1], f[2]);
+            bs[slot.sphere as usize - lo].add_rows(f, tq);
         }
     }
 }
 
-/// [`wall_contacts_lanes`] with the widest vectors the processor has (as [`touching_pairs`]).
+/// [`wall_contacts_lanes`] compiled for an instruction set: 8 lanes, rows gathered and results
+/// transposed with AVX2 (as phase 2).
+macro_rules! walls_with_feature {
+    ($name:ident, $feat:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $feat)]
+        unsafe fn $name(
+            t: &[WallTouch],
+            s: &mut [WallSlot],
+            lo: usize,
+            bs: &mut [SphereSum],
+            inp: &ForceInput,
+        ) {
+            let side = |kin: &[SphereKin], sphere: [usize; 8]| avx2_side!(8, kin, sphere);
+            wall_contacts_lanes::<8>(t, s, lo, bs, inp, side, avx2_rows!(8))
+        }
+    };
+}
+walls_with_feature!(wall_contacts_avx512, "avx512f");
+walls_with_feature!(wall_contacts_avx2, "avx2");
+
+/// [`wall_contacts_lanes`] with the widest vectors the processor has (as [`touching_pairs`]);
+/// the results are the same whichever runs.
 fn wall_contacts(
     touch: &[WallTouch],
     slots: &mut [WallSlot],
@@ -762,34 +796,27 @@ fn wall_contacts(
     bs: &mut [SphereSum],
     inp: &ForceInput,
 ) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        // The same lanes compiled for each instruction set.
-        macro_rules! with_feature {
-            ($name:ident, $feat:literal) => {
-                #[target_feature(enable = $feat)]
-                fn $name(
-                    t: &[WallTouch],
-                    s: &mut [WallSlot],
-                    lo: usize,
-                    bs: &mut [SphereSum],
-                    inp: &ForceInput,
-                ) {
-                    wall_contacts_lanes::<8>(t, s, lo, bs, inp)
-                }
-            };
-        }
-        with_feature!(avx512, "avx512f");
-        with_feature!(avx2, "avx2");
-        match kernel() {
-            // SAFETY: `kernel` chose it because the processor supports AVX-512F.
-            Kernel::Avx512 => return unsafe { avx512(touch, slots, lo, bs, inp) },
-            // SAFETY: `kernel` chose it because the processor supports AVX2.
-            Kernel::Avx2 => return unsafe { avx2(touch, slots, lo, bs, inp) },
-            Kernel::Portable => {}
-        }
+    match kernel() {
+        // SAFETY: `kernel` chose it because the processor supports AVX-512F.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => unsafe { wall_contacts_avx512(touch, slots, lo, bs, inp) },
+        // SAFETY: `kernel` chose it because the processor supports AVX2.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 => unsafe { wall_contacts_avx2(touch, slots, lo, bs, inp) },
+        Kernel::Portable => wall_contacts_portable(touch, slots, lo, bs, inp),
     }
-    wall_contacts_lanes::<2>(touch, slots, lo, bs, inp)
+}
+
+/// [`wall_contacts_lanes`] on any processor: two lanes, column by column.
+fn wall_contacts_portable(
+    touch: &[WallTouch],
+    slots: &mut [WallSlot],
+    lo: usize,
+    bs: &mut [SphereSum],
+    inp: &ForceInput,
+) {
+    let side = |kin: &[SphereKin], sphere: [usize; 2]| column_side(kin, &sphere);
+    wall_contacts_lanes::<2>(touch, slots, lo, bs, inp, side, column_rows)
 }
 
 macro_rules! lanes_with_feature {
@@ -1206,8 +1233,17 @@ pub fn contact_pass(
             let a = &kin[i];
             let (dist, normal) = inp.walls[slot.wall as usize].distance(&a.pos);
             if dist >= a.radius {
-                slot.xi = Vec3::zeros();
-                slot.force = Vec3::zeros();
+                // Apart: no force, history forgotten (written only when it changes, so that
+                // the many slots that stay apart leave their cache lines clean).
+                if slot
+                    .force
+                    .iter()
+                    .chain(slot.xi.iter())
+                    .any(|c| c.to_bits() != 0)
+                {
+                    slot.xi = Vec3::zeros();
+                    slot.force = Vec3::zeros();
+                }
                 continue;
             }
             wall_touch.push(WallTouch {
@@ -1375,6 +1411,145 @@ mod tests {
                     assert_eq!(
                         vector, portable,
                         "{materials_used} material(s), {law:?}, {len} pairs"
+                    );
+                }
+            }
+        }
+    }
+
+    /// The wall law as the processor runs it (AVX2 or AVX-512: rows gathered, results
+    /// transposed) against the portable variant: the same bits for every slot's force and
+    /// history and every sum, on spheres touching a still floor, a moving side wall and a box,
+    /// with group lengths 1 to all, one material and two.
+    #[test]
+    fn vector_walls_match_portable() {
+        if kernel() == Kernel::Portable {
+            eprintln!("no AVX2 here: only the portable wall law exists to test");
+            return;
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let mut materials = MaterialTable::default();
+        for (name, kn, mu) in [("a", 1e5, 0.3), ("b", 3e5, 0.5)] {
+            materials
+                .add(Material {
+                    name: name.into(),
+                    density_kg_per_m3: 2770.0,
+                    normal_stiffness_n_per_m: kn,
+                    tangential_stiffness_n_per_m: 0.7 * kn,
+                    friction_coefficient: mu,
+                    normal_damping_ratio: 0.7,
+                    tangential_damping_ratio: 0.4,
+                })
+                .unwrap();
+        }
+        let mut side = Wall::plane("side", Vec3::new(0.0, 0.0, 0.0), Vec3::x(), 1);
+        side.velocity_mps = Vec3::new(0.02, -0.01, 0.005);
+        let still = [
+            Wall::plane("floor", Vec3::zeros(), Vec3::z(), 0),
+            Wall::cuboid("box", Vec3::new(5e-3, 5e-3, 3e-3), Vec3::repeat(1e-3), 0),
+        ];
+        let mut kin = Vec::new();
+        let mut slots = Vec::new();
+        for i in 0..40 {
+            let mut v = || Vec3::new(rng.random(), rng.random(), rng.random()) - Vec3::repeat(0.5);
+            let pos =
+                Vec3::new(0.9e-3, 0.9e-3, 0.9e-3) + v().component_mul(&Vec3::new(2e-4, 1e-2, 2e-4));
+            kin.push(SphereKin {
+                pos: if i % 5 == 4 {
+                    Vec3::new(5e-3, 5e-3, 4.9e-3) + v() * 2e-4
+                } else {
+                    pos
+                },
+                radius: 1e-3 + 1e-4 * v().x,
+                vel: v() * 0.3,
+                omega: v() * 40.0,
+                inv_mass: 1e5 * (1.0 + v().y),
+            });
+            for wall in 0..3 {
+                slots.push(WallSlot {
+                    sphere: i,
+                    wall,
+                    xi: v() * 1e-5,
+                    force: Vec3::zeros(),
+                });
+            }
+        }
+        for walls in [
+            vec![still[0].clone(), side.clone(), still[1].clone()],
+            still.to_vec(),
+        ] {
+            for used in [1usize, 2] {
+                let ids: Vec<MaterialId> =
+                    (0..kin.len()).map(|i| (i % used) as MaterialId).collect();
+                let mut table = MaterialTable::default();
+                for m in 0..used {
+                    table.add(materials.get(m as MaterialId).clone()).unwrap();
+                }
+                let walls: Vec<Wall> = walls
+                    .iter()
+                    .map(|w| Wall {
+                        material: 0,
+                        ..w.clone()
+                    })
+                    .collect();
+                let inp = ForceInput {
+                    kin: &kin,
+                    material: &ids,
+                    materials: &table,
+                    walls: &walls,
+                    dt_s: 2e-6,
+                    law: NormalDashpot::NoTension,
+                    asleep: &[],
+                    any_asleep: false,
+                    awake_block: &[],
+                    wake: None,
+                    contact_count: None,
+                };
+                let touch: Vec<WallTouch> = slots
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, s)| (s.wall as usize) < walls.len())
+                    .filter_map(|(k, s)| {
+                        let a = &kin[s.sphere as usize];
+                        let (dist, normal) = walls[s.wall as usize].distance(&a.pos);
+                        (dist < a.radius).then_some(WallTouch {
+                            slot: k as u32,
+                            normal,
+                            overlap_m: a.radius - dist,
+                        })
+                    })
+                    .collect();
+                assert!(touch.len() > 30, "{} wall contacts", touch.len());
+                for len in [1, 5, 8, 13, touch.len()] {
+                    let run = |vector: bool| {
+                        let mut slots = slots.clone();
+                        let mut sums = vec![SphereSum::default(); kin.len()];
+                        if vector {
+                            // SAFETY: `kernel` found AVX2 (AVX-512F machines have it too).
+                            #[cfg(target_arch = "x86_64")]
+                            unsafe {
+                                wall_contacts_avx2(&touch[..len], &mut slots, 0, &mut sums, &inp)
+                            };
+                        } else {
+                            wall_contacts_portable(&touch[..len], &mut slots, 0, &mut sums, &inp);
+                        }
+                        let bits = |v: &Vec3| v.map(f64::to_bits);
+                        let sums: Vec<_> = sums
+                            .iter()
+                            .map(|s| (bits(&s.force()), bits(&s.torque())))
+                            .collect();
+                        let slots: Vec<_> = slots
+                            .iter()
+                            .map(|s| (bits(&s.xi), bits(&s.force)))
+                            .collect();
+                        (sums, slots)
+                    };
+                    let (vector, portable) = (run(true), run(false));
+                    assert_eq!(
+                        vector,
+                        portable,
+                        "{used} material(s), {} walls, {len} contacts",
+                        walls.len()
                     );
                 }
             }
