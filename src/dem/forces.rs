@@ -37,8 +37,11 @@ pub fn block_spheres(spheres: usize) -> usize {
 /// run's partners stay in the first-level cache between the phases.
 const PAIR_RUN: usize = 256;
 
-/// How many pairs ahead phase 1 prefetches a partner's kinematics record.
-const PREFETCH_AHEAD: usize = 12;
+/// How many pairs ahead phase 1 prefetches a partner's kinematics record: far enough for a
+/// last-level-cache or memory fetch to arrive when the machine is busy (50 000 × 2, 1 000 steps,
+/// slow spells, alternated in both orders, 10 rounds: median 1.39e7 sphere-steps/s with 24
+/// against 1.30e7 with 12; in a calm spell, ABBA, 5 rounds: 2.70e7 against 2.54e7).
+const PREFETCH_AHEAD: usize = 24;
 
 /// Asks for the cache lines of `v` (a hint; no effect on results).
 #[inline(always)]
