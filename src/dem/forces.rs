@@ -759,6 +759,8 @@ fn wall_contacts_lanes<const N: usize>(
         let v_rel = (k.vel + k.omega.cross(arm)) - wall_vel;
         let (f, xn) = spring_dashpot(n, overlap, v_rel, xi, &p, Lanes::splat(inp.dt_s), inp.law);
         let tq = arm.cross(f);
+        // Rows come in fours (the pairs' force, two torques, history): the history fills
+        // the fourth place, which is not read.
         let lane_rows = rows(&[f, tq, xn, xn]);
         for (t, [f, tq, xn, _]) in group.iter().zip(&lane_rows) {
             let slot = &mut slots[t.slot as usize];
@@ -790,20 +792,24 @@ macro_rules! walls_with_feature {
 walls_with_feature!(wall_contacts_avx512, "avx512f");
 walls_with_feature!(wall_contacts_avx2, "avx2");
 
-/// [`wall_contacts_lanes`] with the widest vectors the processor has (as [`touching_pairs`]);
-/// the results are the same whichever runs.
-fn wall_contacts(
+/// [`wall_contacts_lanes`] compiled for `kernel` (as [`touching_pairs_on`]); the results are
+/// the same whichever runs.
+///
+/// # Safety
+/// The processor must support `kernel`'s instruction set.
+unsafe fn wall_contacts_on(
+    kernel: Kernel,
     touch: &[WallTouch],
     slots: &mut [WallSlot],
     lo: usize,
     bs: &mut [SphereSum],
     inp: &ForceInput,
 ) {
-    match kernel() {
-        // SAFETY: `kernel` chose it because the processor supports AVX-512F.
+    match kernel {
+        // SAFETY: the caller's promise: the processor supports AVX-512F.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 => unsafe { wall_contacts_avx512(touch, slots, lo, bs, inp) },
-        // SAFETY: `kernel` chose it because the processor supports AVX2.
+        // SAFETY: the caller's promise: the processor supports AVX2.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2 => unsafe { wall_contacts_avx2(touch, slots, lo, bs, inp) },
         Kernel::Portable => wall_contacts_portable(touch, slots, lo, bs, inp),
@@ -848,12 +854,16 @@ macro_rules! lanes_with_feature {
 lanes_with_feature!(touching_pairs_avx512, "avx512f", 8);
 lanes_with_feature!(touching_pairs_avx2, "avx2", 8);
 
-/// Runs phase 2 with the widest vectors the processor has: 8 lanes with AVX-512, 8 with AVX2
-/// (two registers per value: two groups' chains of square roots and divisions overlap; 3 %
-/// faster than 4 lanes on an AMD EPYC), else 2. The results are the same whichever runs: the
+/// Phase 2 compiled for `kernel` ([`kernel`] picks the widest vectors the processor has): 8
+/// lanes with AVX-512, 8 with AVX2 (two registers per value: two groups' chains of square roots
+/// and divisions overlap; 3 % faster than 4 lanes on an AMD EPYC), else 2. The results are the same whichever runs: the
 /// lane arithmetic is identical.
+///
+/// # Safety
+/// The processor must support `kernel`'s instruction set.
 #[allow(clippy::too_many_arguments)]
-fn touching_pairs(
+unsafe fn touching_pairs_on(
+    kernel: Kernel,
     touching: &[u32],
     owner: &[u32],
     partner: &[u32],
@@ -864,13 +874,13 @@ fn touching_pairs(
     cross: &mut Vec<CrossEntry>,
     inp: &ForceInput,
 ) {
-    match kernel() {
-        // SAFETY: `kernel` chose it because the processor supports AVX-512F.
+    match kernel {
+        // SAFETY: the caller's promise: the processor supports AVX-512F.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 => unsafe {
             touching_pairs_avx512(touching, owner, partner, xis, ps, block, bs, cross, inp)
         },
-        // SAFETY: `kernel` chose it because the processor supports AVX2.
+        // SAFETY: the caller's promise: the processor supports AVX2.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx2 => unsafe {
             touching_pairs_avx2(touching, owner, partner, xis, ps, block, bs, cross, inp)
@@ -1212,17 +1222,21 @@ pub fn contact_pass(
                 count
             };
             // Phase 2: the law on the touching pairs.
-            touching_pairs(
-                &touching[..count],
-                owner,
-                partner,
-                xis,
-                ps,
-                (lo, hi),
-                bs,
-                &mut scratch.cross,
-                inp,
-            );
+            // SAFETY: `kernel` chose a variant the processor supports.
+            unsafe {
+                touching_pairs_on(
+                    kernel(),
+                    &touching[..count],
+                    owner,
+                    partner,
+                    xis,
+                    ps,
+                    (lo, hi),
+                    bs,
+                    &mut scratch.cross,
+                    inp,
+                )
+            };
         }
         // Walls in two phases as the pairs: which contacts touch (distance and normal, one at a
         // time, as each wall's shape needs), then the law on the touching ones.
@@ -1258,7 +1272,8 @@ pub fn contact_pass(
                 c[i].fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             }
         }
-        wall_contacts(wall_touch, walls, lo, bs, inp);
+        // SAFETY: `kernel` chose a variant the processor supports.
+        unsafe { wall_contacts_on(kernel(), wall_touch, walls, lo, bs, inp) };
         // Partners mostly lie in this block's successors: walk forward (or back) from here.
         scratch.group_cross(|sphere| {
             let mut t = blk;
@@ -1284,13 +1299,30 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
-    /// Phase 2 as the processor runs it (AVX2 or AVX-512: rows gathered and results
-    /// transposed) against the portable variant (two lanes, column by column): the same bits
+    /// The vector variants this processor runs: each is tested against the portable one.
+    fn vector_kernels() -> Vec<Kernel> {
+        #[allow(unused_mut)]
+        let mut kernels = Vec::new();
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                kernels.push(Kernel::Avx512);
+            }
+            if std::arch::is_x86_feature_detected!("avx2") {
+                kernels.push(Kernel::Avx2);
+            }
+        }
+        kernels
+    }
+
+    /// Phase 2 in every vector variant the processor has (AVX2, AVX-512: rows gathered and
+    /// results transposed) against the portable variant (two lanes, column by column): the same bits
     /// for every sum, history and cross share, on random touching pairs with partners inside
     /// and outside the block, groups of every length, one material and two.
     #[test]
     fn vector_phase_two_matches_portable() {
-        if kernel() == Kernel::Portable {
+        let kernels = vector_kernels();
+        if kernels.is_empty() {
             eprintln!("no AVX2 here: only the portable phase 2 exists to test");
             return;
         }
@@ -1361,28 +1393,14 @@ mod tests {
                 };
                 for len in [1, 3, 8, 9, 17, owner.len()] {
                     let touching: Vec<u32> = (0..len as u32).collect();
-                    let run = |vector: bool| {
+                    let run = |kernel: Kernel| {
                         let (mut xis, mut cross) = (xis0.clone(), Vec::new());
                         let mut sums = vec![SphereSum::default(); 30];
                         let args = (&touching[..], &owner[..], &partner[..]);
-                        if vector {
-                            // SAFETY: `kernel` found AVX2 (AVX-512F machines have it too).
-                            #[cfg(target_arch = "x86_64")]
-                            unsafe {
-                                touching_pairs_avx2(
-                                    args.0,
-                                    args.1,
-                                    args.2,
-                                    &mut xis,
-                                    0,
-                                    (0, 30),
-                                    &mut sums,
-                                    &mut cross,
-                                    &inp,
-                                )
-                            };
-                        } else {
-                            touching_pairs_lanes::<2>(
+                        // SAFETY: `vector_kernels` lists only what the processor supports.
+                        unsafe {
+                            touching_pairs_on(
+                                kernel,
                                 args.0,
                                 args.1,
                                 args.2,
@@ -1392,10 +1410,8 @@ mod tests {
                                 &mut sums,
                                 &mut cross,
                                 &inp,
-                                column_gather,
-                                column_rows,
-                            );
-                        }
+                            )
+                        };
                         let bits = |v: &Vec3| v.map(f64::to_bits);
                         let sums: Vec<_> = sums
                             .iter()
@@ -1407,26 +1423,30 @@ mod tests {
                             .collect();
                         (sums, xis.iter().map(bits).collect::<Vec<_>>(), cross)
                     };
-                    let (vector, portable) = (run(true), run(false));
+                    let portable = run(Kernel::Portable);
                     if len == owner.len() {
                         assert!(!portable.2.is_empty(), "no cross shares tested");
                     }
-                    assert_eq!(
-                        vector, portable,
-                        "{materials_used} material(s), {law:?}, {len} pairs"
-                    );
+                    for &kernel in &kernels {
+                        assert_eq!(
+                            run(kernel),
+                            portable,
+                            "{kernel:?}, {materials_used} material(s), {law:?}, {len} pairs"
+                        );
+                    }
                 }
             }
         }
     }
 
-    /// The wall law as the processor runs it (AVX2 or AVX-512: rows gathered, results
-    /// transposed) against the portable variant: the same bits for every slot's force and
+    /// The wall law in every vector variant the processor has (AVX2, AVX-512: rows gathered,
+    /// results transposed) against the portable variant: the same bits for every slot's force and
     /// history and every sum, on spheres touching a still floor, a moving side wall and a box,
-    /// with group lengths 1 to all, one material and two.
+    /// with group lengths 1 to all, one material and two (the side wall of the second).
     #[test]
     fn vector_walls_match_portable() {
-        if kernel() == Kernel::Portable {
+        let kernels = vector_kernels();
+        if kernels.is_empty() {
             eprintln!("no AVX2 here: only the portable wall law exists to test");
             return;
         }
@@ -1491,7 +1511,7 @@ mod tests {
                 let walls: Vec<Wall> = walls
                     .iter()
                     .map(|w| Wall {
-                        material: 0,
+                        material: w.material.min(used as MaterialId - 1),
                         ..w.clone()
                     })
                     .collect();
@@ -1524,18 +1544,13 @@ mod tests {
                     .collect();
                 assert!(touch.len() > 30, "{} wall contacts", touch.len());
                 for len in [1, 5, 8, 13, touch.len()] {
-                    let run = |vector: bool| {
+                    let run = |kernel: Kernel| {
                         let mut slots = slots.clone();
                         let mut sums = vec![SphereSum::default(); kin.len()];
-                        if vector {
-                            // SAFETY: `kernel` found AVX2 (AVX-512F machines have it too).
-                            #[cfg(target_arch = "x86_64")]
-                            unsafe {
-                                wall_contacts_avx2(&touch[..len], &mut slots, 0, &mut sums, &inp)
-                            };
-                        } else {
-                            wall_contacts_portable(&touch[..len], &mut slots, 0, &mut sums, &inp);
-                        }
+                        // SAFETY: `vector_kernels` lists only what the processor supports.
+                        unsafe {
+                            wall_contacts_on(kernel, &touch[..len], &mut slots, 0, &mut sums, &inp)
+                        };
                         let bits = |v: &Vec3| v.map(f64::to_bits);
                         let sums: Vec<_> = sums
                             .iter()
@@ -1547,13 +1562,15 @@ mod tests {
                             .collect();
                         (sums, slots)
                     };
-                    let (vector, portable) = (run(true), run(false));
-                    assert_eq!(
-                        vector,
-                        portable,
-                        "{used} material(s), {} walls, {len} contacts",
-                        walls.len()
-                    );
+                    let portable = run(Kernel::Portable);
+                    for &kernel in &kernels {
+                        assert_eq!(
+                            run(kernel),
+                            portable,
+                            "{kernel:?}, {used} material(s), {} walls, {len} contacts",
+                            walls.len()
+                        );
+                    }
                 }
             }
         }
