@@ -197,6 +197,44 @@ pub(crate) fn past_trigger(worst: f64, d2: f64, half_clearance_m: f64) -> f64 {
     }
 }
 
+/// The load on a free one-sphere body, `F = F_applied + m·g + ΣF_contact (+ F_bond)` and
+/// `T = ΣT_contact (+ T_bond)`, added in this order: the body pass's general path and its
+/// tight loop ([`kick_drift_free_spheres`]) both take it from here, so they agree to the bit.
+#[inline(always)]
+pub(crate) fn free_sphere_load(
+    applied: &Vec3,
+    gravity_mps2: Vec3,
+    mass_kg: f64,
+    contacts: &SphereSum,
+    bond: Option<(&Vec3, &Vec3)>,
+) -> (Vec3, Vec3) {
+    let (mut f, mut tq) = (
+        applied + gravity_mps2 * mass_kg + contacts.force(),
+        contacts.torque(),
+    );
+    if let Some((bf, bt)) = bond {
+        f += bf;
+        tq += bt;
+    }
+    (f, tq)
+}
+
+/// Half a kick of a free sphere: `v += F·(dt/2m)`, `ω += T·(dt/2I)` (isotropic inertia), with
+/// `rates = (dt/2m, dt/2I)`.
+#[inline(always)]
+pub(crate) fn half_kick(v: &mut Vec3, omega: &mut Vec3, (f, tq): (Vec3, Vec3), rates: (f64, f64)) {
+    *v += f * rates.0;
+    *omega += tq * rates.1;
+}
+
+/// Whether any component of `v` or `ω` is infinite or NaN: then so is their sum (the pairs
+/// added first, so that the additions are not one long chain).
+#[inline(always)]
+pub(crate) fn nonfinite(v: &Vec3, omega: &Vec3) -> bool {
+    let s = v + omega;
+    !(s.x + s.y + s.z).is_finite()
+}
+
 /// A run of consecutive free one-sphere bodies `b0..` (their spheres `s0..`, one each, in the
 /// same order), the state of one close-and-open body pass over them: every slice is the run's.
 pub(crate) struct FreeSphereRun<'a> {
@@ -221,7 +259,8 @@ pub(crate) struct FreeSphereRun<'a> {
 /// The close of one step and the open of the next for a run of free spheres (see
 /// [`FreeSphereRun`]): `v += F·dt/2m` twice around the step boundary, `x += v·dt`, the same for
 /// `ω` with `T·dt/2I`; the same arithmetic, in the same order, as the body pass's general path
-/// for such a body, in one tight loop (no per-body dispatch). Returns the running maximum of
+/// for such a body ([`free_sphere_load`], [`half_kick`], [`nonfinite`] serve both), in one
+/// tight loop (no per-body dispatch). Returns the running maximum of
 /// the rebuild excess ([`past_trigger`], from `worst`) and whether a velocity became
 /// non-finite.
 pub(crate) fn kick_drift_free_spheres(
@@ -272,21 +311,14 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
     }
     let mut bad = false;
     for (i, k) in run.kin.iter_mut().enumerate() {
-        let sum = &sums[i];
-        let (mut f, mut tq) = (applied[i] + g * mass[i] + sum.force(), sum.torque());
-        if BONDS {
-            f += bond_f[i];
-            tq += bond_t[i];
-        }
-        let (a_h, alpha_h) = (inv_mass[i] * half_dt, inv_inertia[i].x * half_dt);
+        let bond = BONDS.then(|| (&bond_f[i], &bond_t[i]));
+        let load = free_sphere_load(&applied[i], g, mass[i], &sums[i], bond);
+        let rates = (inv_mass[i] * half_dt, inv_inertia[i].x * half_dt);
         let (mut v_s, mut w_s) = (k.vel, k.omega);
-        v_s += f * a_h;
-        w_s += tq * alpha_h;
-        let s = v_s + w_s;
-        bad |= !(s.x + s.y + s.z).is_finite();
-        v_s += f * a_h;
+        half_kick(&mut v_s, &mut w_s, load, rates);
+        bad |= nonfinite(&v_s, &w_s);
+        half_kick(&mut v_s, &mut w_s, load, rates);
         let p_s = k.pos + v_s * dt;
-        w_s += tq * alpha_h;
         (k.pos, k.vel, k.omega) = (p_s, v_s, w_s);
         if BUILD {
             worst = past_trigger(

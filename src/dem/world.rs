@@ -31,8 +31,9 @@ use super::error::{
 };
 use super::forces::{ForceInput, SphereSum, SphereSums, contact_pass};
 use super::integrate::{
-    FreeSphereRun, angular_speed_squared, angular_velocity, free_rotation_lanes,
-    kick_drift_free_spheres, past_trigger, prescribed_rotation, rotational_energy,
+    FreeSphereRun, angular_speed_squared, angular_velocity, free_rotation_lanes, free_sphere_load,
+    half_kick, kick_drift_free_spheres, nonfinite, past_trigger, prescribed_rotation,
+    rotational_energy,
 };
 use super::material::{Material, MaterialId, MaterialTable};
 use super::neighbor::{BuildInput, ContactLists, LevelSet};
@@ -1083,28 +1084,18 @@ impl World {
                     let s = range.start;
                     let k = kin.get(s);
                     let (f, tq) = if pass.gather {
-                        let sum = sums.get(s);
-                        let (mut f, mut tq) =
-                            (applied[b] + g * mass[b] + sum.force(), sum.torque());
-                        if has_bonds {
-                            f += bond_f[b];
-                            tq += bond_t[b];
-                        }
-                        (f, tq)
+                        let bond = has_bonds.then(|| (&bond_f[b], &bond_t[b]));
+                        free_sphere_load(&applied[b], g, mass[b], sums.get(s), bond)
                     } else {
                         (*force.get(b), *torque.get(b))
                     };
-                    let (a_h, alpha_h) = (inv_mass[b] * half_dt, inv_inertia[b].x * half_dt);
+                    let rates = (inv_mass[b] * half_dt, inv_inertia[b].x * half_dt);
                     // Worked on in registers and stored once (a reload of a half-written
                     // record would wait for the stores).
                     let (mut v_s, mut w_s) = (k.vel, k.omega);
                     if pass.final_kick {
-                        v_s += f * a_h;
-                        w_s += tq * alpha_h;
-                        // Any infinite or NaN component makes the sum so (the pairs first, so
-                        // the additions are not one long chain).
-                        let sum = v_s + w_s;
-                        if !(sum.x + sum.y + sum.z).is_finite() {
+                        half_kick(&mut v_s, &mut w_s, (f, tq), rates);
+                        if nonfinite(&v_s, &w_s) {
                             bad.store(true, Ordering::Relaxed);
                         }
                     }
@@ -1118,9 +1109,8 @@ impl World {
                         *ang_mom.get(b) = w_s * inertia[b].x;
                         return Some(worst.max(0.0));
                     }
-                    v_s += f * a_h;
+                    half_kick(&mut v_s, &mut w_s, (f, tq), rates);
                     let p_s = k.pos + v_s * dt;
-                    w_s += tq * alpha_h;
                     (k.pos, k.vel, k.omega) = (p_s, v_s, w_s);
                     return Some(if have_build {
                         past_trigger(
@@ -1202,7 +1192,8 @@ impl World {
             }
         };
         // The close of a step and the open of the next, as inside a run: free spheres take
-        // the tight loop of [`kick_drift_free_spheres`] (the same arithmetic as `body_step`).
+        // the tight loop of [`kick_drift_free_spheres`] (the load and kicks of `body_step`,
+        // from the same helpers).
         let close_open = pass.gather && pass.final_kick && pass.drift;
         let plain = |b: usize| single[b] && motion[b] == Motion::Free;
         let block_task = |blk: usize| -> f64 {
