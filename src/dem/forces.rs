@@ -577,7 +577,7 @@ struct KinLanes<T> {
     inv_mass: T,
 }
 
-/// Geometry and law of sphere–sphere contacts, for one contact or [`LANES`] at a time: force
+/// Geometry and law of sphere–sphere contacts, for one contact or a group of lanes at a time: force
 /// on `a`, torques on `a` and `b` about their centres, updated history.
 #[inline(always)]
 fn sphere_pair<T: Real>(
