@@ -577,8 +577,8 @@ struct KinLanes<T> {
     inv_mass: T,
 }
 
-/// Geometry and law of sphere–sphere contacts, for one contact or a group of lanes at a time: force
-/// on `a`, torques on `a` and `b` about their centres, updated history.
+/// Geometry and law of sphere–sphere contacts, for one contact or a group of lanes at a time:
+/// force on `a`, torques on `a` and `b` about their centres, updated history.
 #[inline(always)]
 fn sphere_pair<T: Real>(
     a: &KinLanes<T>,
@@ -856,8 +856,8 @@ lanes_with_feature!(touching_pairs_avx2, "avx2", 8);
 
 /// Phase 2 compiled for `kernel` ([`kernel`] picks the widest vectors the processor has): 8
 /// lanes with AVX-512, 8 with AVX2 (two registers per value: two groups' chains of square roots
-/// and divisions overlap; 3 % faster than 4 lanes on an AMD EPYC), else 2. The results are the same whichever runs: the
-/// lane arithmetic is identical.
+/// and divisions overlap; 3 % faster than 4 lanes on an AMD EPYC), else 2. The results are the
+/// same whichever runs: the lane arithmetic is identical.
 ///
 /// # Safety
 /// The processor must support `kernel`'s instruction set.
@@ -1299,6 +1299,42 @@ mod tests {
     use rand::{Rng, SeedableRng};
     use rand_chacha::ChaCha8Rng;
 
+    /// A force pass's input for spheres that are all awake, with a step of 2 µs and nothing
+    /// counted.
+    fn awake_input<'a>(
+        kin: &'a [SphereKin],
+        material: &'a [MaterialId],
+        materials: &'a MaterialTable,
+        walls: &'a [Wall],
+        law: NormalDashpot,
+    ) -> ForceInput<'a> {
+        ForceInput {
+            kin,
+            material,
+            materials,
+            walls,
+            dt_s: 2e-6,
+            law,
+            asleep: &[],
+            any_asleep: false,
+            awake_block: &[],
+            wake: None,
+            contact_count: None,
+        }
+    }
+
+    /// The bits of a vector, for comparisons that must be exact.
+    fn bits(v: &Vec3) -> nalgebra::Vector3<u64> {
+        v.map(f64::to_bits)
+    }
+
+    /// The bits of every sum's force and torque.
+    fn sum_bits(sums: &[SphereSum]) -> Vec<(nalgebra::Vector3<u64>, nalgebra::Vector3<u64>)> {
+        sums.iter()
+            .map(|s| (bits(&s.force()), bits(&s.torque())))
+            .collect()
+    }
+
     /// The vector variants this processor runs: each is tested against the portable one.
     fn vector_kernels() -> Vec<Kernel> {
         #[allow(unused_mut)]
@@ -1316,8 +1352,8 @@ mod tests {
     }
 
     /// Phase 2 in every vector variant the processor has (AVX2, AVX-512: rows gathered and
-    /// results transposed) against the portable variant (two lanes, column by column): the same bits
-    /// for every sum, history and cross share, on random touching pairs with partners inside
+    /// results transposed) against the portable variant (two lanes, column by column): the same
+    /// bits for every sum, history and cross share, on random touching pairs with partners inside
     /// and outside the block, groups of every length, one material and two.
     #[test]
     fn vector_phase_two_matches_portable() {
@@ -1378,19 +1414,7 @@ mod tests {
                 .map(|i| (i % materials_used) as MaterialId)
                 .collect();
             for law in [NormalDashpot::NoTension, NormalDashpot::Tensile] {
-                let inp = ForceInput {
-                    kin: &kin,
-                    material: &ids,
-                    materials: &materials,
-                    walls: &[],
-                    dt_s: 2e-6,
-                    law,
-                    asleep: &[],
-                    any_asleep: false,
-                    awake_block: &[],
-                    wake: None,
-                    contact_count: None,
-                };
+                let inp = awake_input(&kin, &ids, &materials, &[], law);
                 for len in [1, 3, 8, 9, 17, owner.len()] {
                     let touching: Vec<u32> = (0..len as u32).collect();
                     let run = |kernel: Kernel| {
@@ -1412,11 +1436,7 @@ mod tests {
                                 &inp,
                             )
                         };
-                        let bits = |v: &Vec3| v.map(f64::to_bits);
-                        let sums: Vec<_> = sums
-                            .iter()
-                            .map(|s| (bits(&s.force()), bits(&s.torque())))
-                            .collect();
+                        let sums = sum_bits(&sums);
                         let cross: Vec<_> = cross
                             .iter()
                             .map(|e| (e.sphere, bits(&e.force), bits(&e.torque)))
@@ -1515,19 +1535,7 @@ mod tests {
                         ..w.clone()
                     })
                     .collect();
-                let inp = ForceInput {
-                    kin: &kin,
-                    material: &ids,
-                    materials: &table,
-                    walls: &walls,
-                    dt_s: 2e-6,
-                    law: NormalDashpot::NoTension,
-                    asleep: &[],
-                    any_asleep: false,
-                    awake_block: &[],
-                    wake: None,
-                    contact_count: None,
-                };
+                let inp = awake_input(&kin, &ids, &table, &walls, NormalDashpot::NoTension);
                 let touch: Vec<WallTouch> = slots
                     .iter()
                     .enumerate()
@@ -1551,11 +1559,7 @@ mod tests {
                         unsafe {
                             wall_contacts_on(kernel, &touch[..len], &mut slots, 0, &mut sums, &inp)
                         };
-                        let bits = |v: &Vec3| v.map(f64::to_bits);
-                        let sums: Vec<_> = sums
-                            .iter()
-                            .map(|s| (bits(&s.force()), bits(&s.torque())))
-                            .collect();
+                        let sums = sum_bits(&sums);
                         let slots: Vec<_> = slots
                             .iter()
                             .map(|s| (bits(&s.xi), bits(&s.force)))
