@@ -50,6 +50,39 @@ pub struct BenchRow {
     pub dt_s: f64,
     /// Fraction of timed wall time per stage: integrate, neighbour, contact forces, gather.
     pub stage_fractions: [f64; 4],
+    /// Share of the machine's CPU time the hypervisor gave to other guests during the timed
+    /// steps (Linux "steal", all CPUs), percent; None where unknown. A run with steal was
+    /// disturbed: its threads lost time they never saw.
+    pub steal_pct: Option<f64>,
+}
+
+/// CPU time counters of the whole machine from `/proc/stat`'s first line, in clock ticks:
+/// `(steal, total)`. Steal is the 8th field (`cpu user nice system idle iowait irq softirq
+/// steal ...`); the total sums the first eight (guest time is already inside user).
+pub fn parse_cpu_times(stat: &str) -> Option<(u64, u64)> {
+    let line = stat.lines().next()?;
+    let mut fields = line.split_whitespace();
+    if fields.next()? != "cpu" {
+        return None;
+    }
+    let ticks: Vec<u64> = fields
+        .take(8)
+        .map(|f| f.parse().ok())
+        .collect::<Option<_>>()?;
+    (ticks.len() == 8).then(|| (ticks[7], ticks.iter().sum()))
+}
+
+/// This machine's `(steal, total)` CPU ticks now (None off Linux or in a container without
+/// `/proc/stat`).
+pub fn cpu_times() -> Option<(u64, u64)> {
+    parse_cpu_times(&std::fs::read_to_string("/proc/stat").ok()?)
+}
+
+/// Steal between two [`cpu_times`] readings, percent of all CPU time in between.
+pub fn steal_pct(before: Option<(u64, u64)>, after: Option<(u64, u64)>) -> Option<f64> {
+    let ((s0, t0), (s1, t1)) = (before?, after?);
+    let total = t1.checked_sub(t0).filter(|&t| t > 0)?;
+    Some(100.0 * s1.checked_sub(s0)? as f64 / total as f64)
 }
 
 /// Reads the embedded bed and returns the bottom `n` sphere centres (by z).
@@ -142,9 +175,11 @@ pub fn run_case(n: usize, threads: usize, warm: u64, steps: u64) -> DemResult<Be
     w.set_threads(threads)?;
     w.run(warm)?;
     w.reset_counters();
+    let cpu_before = cpu_times();
     let t = Instant::now();
     w.run(steps)?;
     let wall_s = t.elapsed().as_secs_f64();
+    let steal = steal_pct(cpu_before, cpu_times());
     let c = w.counters();
     let tot = c.total().as_secs_f64().max(1e-12);
     let f = |d: std::time::Duration| d.as_secs_f64() / tot;
@@ -159,6 +194,7 @@ pub fn run_case(n: usize, threads: usize, warm: u64, steps: u64) -> DemResult<Be
         world_bytes_per_sphere: w.heap_bytes() as f64 / n as f64,
         dt_s: w.dt_s(),
         stage_fractions: [f(c.integrate), f(c.neighbor), f(c.contacts), f(c.gather)],
+        steal_pct: steal,
     })
 }
 
@@ -166,11 +202,11 @@ pub fn run_case(n: usize, threads: usize, warm: u64, steps: u64) -> DemResult<Be
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
         "     n  threads  steps   wall_s  sphere-steps/s  contacts/sphere  peak_MiB  B/sphere  \
-         stages% (integ/neigh/contact/gather)\n",
+         stages% (integ/neigh/contact/gather)  steal%\n",
     );
     for r in rows {
         s += &format!(
-            "{:>6}  {:>7}  {:>5}  {:>7.3}  {:>14.4e}  {:>15.3}  {:>8.1}  {:>8.0}  {}\n",
+            "{:>6}  {:>7}  {:>5}  {:>7.3}  {:>14.4e}  {:>15.3}  {:>8.1}  {:>8.0}  {:<36}  {}\n",
             r.n,
             r.threads,
             r.steps,
@@ -183,8 +219,38 @@ pub fn table(rows: &[BenchRow]) -> String {
                 .iter()
                 .map(|x| format!("{:.0}", 100.0 * x))
                 .collect::<Vec<_>>()
-                .join("/")
+                .join("/"),
+            r.steal_pct.map_or("-".into(), |p| format!("{p:.1}"))
         );
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The counters come from the right fields of a real `/proc/stat` first line (kernel
+    /// 6.x layout, ten fields), and a line without them gives none.
+    #[test]
+    fn cpu_times_read_steal_and_total() {
+        let stat = "cpu  2321071 16661 120639 993511 7746 0 1359 64611 0 0\n\
+                    cpu0 1152436 9124 58591 577220 1764 0 131 33940 0 0\n";
+        let total = 2321071 + 16661 + 120639 + 993511 + 7746 + 1359 + 64611;
+        assert_eq!(parse_cpu_times(stat), Some((64611, total)));
+        assert_eq!(parse_cpu_times("cpu0 1 2 3 4 5 6 7 8\n"), None);
+        assert_eq!(parse_cpu_times("cpu  1 2 3 4 5 6 7\n"), None);
+        assert_eq!(parse_cpu_times("cpu  1 2 x 4 5 6 7 8\n"), None);
+        assert_eq!(parse_cpu_times(""), None);
+    }
+
+    /// Steal is the change in steal over the change in all ticks; no elapsed ticks, a
+    /// counter that went backwards, or a missing reading give none.
+    #[test]
+    fn steal_share_between_readings() {
+        assert_eq!(steal_pct(Some((10, 1000)), Some((25, 1200))), Some(7.5));
+        assert_eq!(steal_pct(Some((10, 1000)), Some((10, 1000))), None);
+        assert_eq!(steal_pct(Some((10, 1000)), Some((5, 1200))), None);
+        assert_eq!(steal_pct(None, Some((5, 1200))), None);
+    }
 }
