@@ -198,6 +198,120 @@ pub fn run_case(n: usize, threads: usize, warm: u64, steps: u64) -> DemResult<Be
     })
 }
 
+/// One row of the scaling table: the same problem on one thread and on `threads`, run in
+/// alternating chunks of steps so that both see the same spells of the machine.
+#[derive(Clone, Debug, Serialize)]
+pub struct ScalingRow {
+    /// Spheres.
+    pub n: usize,
+    /// Threads of the parallel world.
+    pub threads: usize,
+    /// Timed steps of each world.
+    pub steps: u64,
+    /// Sphere-steps per second on one thread.
+    pub one_thread_sphere_steps_per_s: f64,
+    /// Sphere-steps per second on `threads`.
+    pub sphere_steps_per_s: f64,
+    /// Wall time per step on one thread, µs.
+    pub one_thread_step_us: f64,
+    /// Wall time per step on `threads`, µs.
+    pub step_us: f64,
+    /// Time per step the one thread ran blocks, µs.
+    pub one_thread_busy_us: f64,
+    /// Time per step the leader and the helpers ran blocks, µs.
+    pub leader_busy_us: f64,
+    /// Summed over the helpers.
+    pub helpers_busy_us: f64,
+    /// The parallel world's busy time over the one thread's for the same work: how much
+    /// slower each thread ran beside the others (1 = not at all).
+    pub work_inflation: f64,
+    /// Share of the parallel threads' time inside passes spent waiting for work.
+    pub waiting_fraction: f64,
+    /// Steal during the timed chunks, percent (see [`BenchRow::steal_pct`]).
+    pub steal_pct: Option<f64>,
+}
+
+/// Runs `n` spheres on one thread and on `threads` side by side: both worlds get `warm`
+/// untimed steps, then `steps` timed steps each in alternating chunks of `chunk`, so that a
+/// slow spell of the machine falls on both.
+pub fn scaling_case(
+    n: usize,
+    threads: usize,
+    warm: u64,
+    steps: u64,
+    chunk: u64,
+) -> DemResult<ScalingRow> {
+    let mut worlds = [settle_world(n)?, settle_world(n)?];
+    worlds[0].set_threads(1)?;
+    worlds[1].set_threads(threads)?;
+    for w in &mut worlds {
+        w.run(warm)?;
+        w.reset_counters();
+    }
+    let mut wall_s = [0.0; 2];
+    let cpu_before = cpu_times();
+    let mut done = 0;
+    while done < steps {
+        let len = chunk.max(1).min(steps - done);
+        for (w, wall) in worlds.iter_mut().zip(&mut wall_s) {
+            let t = Instant::now();
+            w.run(len)?;
+            *wall += t.elapsed().as_secs_f64();
+        }
+        done += len;
+    }
+    let steal = steal_pct(cpu_before, cpu_times());
+    let per_step_us = |d: std::time::Duration| d.as_secs_f64() * 1e6 / steps.max(1) as f64;
+    let (one, many) = (worlds[0].counters().team, worlds[1].counters().team);
+    let busy = per_step_us(many.leader_busy) + per_step_us(many.helpers_busy);
+    let rate = |wall: f64| n as f64 * steps as f64 / wall;
+    Ok(ScalingRow {
+        n,
+        threads,
+        steps,
+        one_thread_sphere_steps_per_s: rate(wall_s[0]),
+        sphere_steps_per_s: rate(wall_s[1]),
+        one_thread_step_us: wall_s[0] * 1e6 / steps.max(1) as f64,
+        step_us: wall_s[1] * 1e6 / steps.max(1) as f64,
+        one_thread_busy_us: per_step_us(one.leader_busy),
+        leader_busy_us: per_step_us(many.leader_busy),
+        helpers_busy_us: per_step_us(many.helpers_busy),
+        work_inflation: busy / per_step_us(one.leader_busy).max(f64::MIN_POSITIVE),
+        waiting_fraction: 1.0
+            - busy / (threads as f64 * per_step_us(many.in_passes)).max(f64::MIN_POSITIVE),
+        steal_pct: steal,
+    })
+}
+
+/// Formats rows as the scaling table.
+pub fn scaling_table(rows: &[ScalingRow]) -> String {
+    let mut s = String::from(
+        "     n  threads  steps  1-thread/s   N-thread/s  speedup  step_us (1/N)  \
+         busy_us (1 | leader+helpers)  inflation  waiting%  steal%\n",
+    );
+    for r in rows {
+        s += &format!(
+            "{:>6}  {:>7}  {:>5}  {:>10.4e}  {:>11.4e}  {:>7.2}  {:>6.1}/{:<6.1}  \
+             {:>7.1} | {:>6.1}+{:<6.1}      {:>9.3}  {:>8.1}  {}\n",
+            r.n,
+            r.threads,
+            r.steps,
+            r.one_thread_sphere_steps_per_s,
+            r.sphere_steps_per_s,
+            r.sphere_steps_per_s / r.one_thread_sphere_steps_per_s,
+            r.one_thread_step_us,
+            r.step_us,
+            r.one_thread_busy_us,
+            r.leader_busy_us,
+            r.helpers_busy_us,
+            r.work_inflation,
+            100.0 * r.waiting_fraction,
+            r.steal_pct.map_or("-".into(), |p| format!("{p:.1}"))
+        );
+    }
+    s
+}
+
 /// Formats rows as the benchmark table.
 pub fn table(rows: &[BenchRow]) -> String {
     let mut s = String::from(
@@ -252,5 +366,26 @@ mod tests {
         assert_eq!(steal_pct(Some((10, 1000)), Some((10, 1000))), None);
         assert_eq!(steal_pct(Some((10, 1000)), Some((5, 1200))), None);
         assert_eq!(steal_pct(None, Some((5, 1200))), None);
+    }
+
+    /// The scaling case accounts for its time: on one thread the blocks' busy time lies
+    /// inside the step's wall time and is most of it (the passes are the step), the parallel
+    /// world's threads are busy no longer than its wall time each, and its waiting share is a
+    /// fraction.
+    #[test]
+    fn scaling_case_accounts_for_its_time() {
+        let r = scaling_case(2000, 2, 5, 40, 10).unwrap();
+        assert_eq!((r.n, r.threads, r.steps), (2000, 2, 40));
+        assert!(r.one_thread_busy_us <= r.one_thread_step_us, "{r:?}");
+        assert!(r.one_thread_busy_us > 0.5 * r.one_thread_step_us, "{r:?}");
+        assert!(
+            r.leader_busy_us <= r.step_us && r.helpers_busy_us <= r.step_us,
+            "{r:?}"
+        );
+        assert!((0.0..1.0).contains(&r.waiting_fraction), "{r:?}");
+        assert!(
+            r.work_inflation > 0.0 && r.sphere_steps_per_s > 0.0,
+            "{r:?}"
+        );
     }
 }

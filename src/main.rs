@@ -247,6 +247,14 @@ enum Command {
         /// Configuration for --triaxial.
         #[arg(long, default_value = "config/triaxial_paper.yaml")]
         triaxial_config: PathBuf,
+        /// Measure parallel scaling instead: each size on one thread and on each thread
+        /// count above one, in alternating chunks of steps, with the threads' busy and
+        /// waiting time.
+        #[arg(long)]
+        scaling: bool,
+        /// Steps per chunk with --scaling.
+        #[arg(long, default_value_t = 100)]
+        chunk: u64,
     },
 }
 
@@ -510,6 +518,8 @@ fn run() -> Result<()> {
             repeat,
             triaxial,
             triaxial_config,
+            scaling,
+            chunk,
         } => {
             if triaxial {
                 return bench_triaxial(&triaxial_config, json);
@@ -525,6 +535,28 @@ fn run() -> Result<()> {
             let threads = threads.unwrap_or(vec![1, 2]);
             let steps = steps.unwrap_or(if quick { 200 } else { 2000 });
             let warm = warm.unwrap_or(if quick { 20 } else { 200 });
+            if scaling {
+                let threads = threads
+                    .iter()
+                    .copied()
+                    .filter(|&t| t > 1)
+                    .collect::<Vec<_>>();
+                if threads.is_empty() {
+                    bail!("--scaling needs a thread count above 1 in --threads");
+                }
+                let mut rows = Vec::new();
+                for &n in &sizes {
+                    for &t in &threads {
+                        rows.push(bench::scaling_case(n, t, warm, steps, chunk)?);
+                    }
+                }
+                if json {
+                    println!("{}", serde_json::to_string_pretty(&rows)?);
+                } else {
+                    print!("{}", bench::scaling_table(&rows));
+                }
+                return Ok(());
+            }
             let mut rows = Vec::new();
             for &n in &sizes {
                 for &t in &threads {

@@ -150,6 +150,34 @@ pub struct Team {
     panicked: AtomicBool,
     helpers: usize,
     leader: Option<usize>,
+    /// Nanoseconds the leader spent running blocks, the helpers together, and the leader's
+    /// wall time inside passes (from publishing a pass to its last block done): what a run's
+    /// threads did and how long they waited, see [`TeamTimes`].
+    leader_busy_ns: Padded<AtomicU64>,
+    helpers_busy_ns: Padded<AtomicU64>,
+    in_passes_ns: AtomicU64,
+}
+
+/// Where a team's threads spent a run's parallel passes. Busy time is wall time inside
+/// blocks (a thread the hypervisor or the OS took off its core still counts as busy), so a
+/// thread's waiting is `in_passes − busy`, and `leader_busy + helpers_busy` against the
+/// one-thread busy time of the same work is how much slower each thread ran beside the others.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TeamTimes {
+    /// The leader's wall time inside passes.
+    pub in_passes: std::time::Duration,
+    /// Time the leader ran blocks.
+    pub leader_busy: std::time::Duration,
+    /// Time the helpers ran blocks, summed over the helpers.
+    pub helpers_busy: std::time::Duration,
+}
+
+impl std::ops::AddAssign for TeamTimes {
+    fn add_assign(&mut self, o: TeamTimes) {
+        self.in_passes += o.in_passes;
+        self.leader_busy += o.leader_busy;
+        self.helpers_busy += o.helpers_busy;
+    }
 }
 
 /// A value on its own cache line (the counters that every thread polls).
@@ -194,6 +222,19 @@ impl Team {
             panicked: AtomicBool::new(false),
             helpers,
             leader: rayon::current_thread_index(),
+            leader_busy_ns: Padded(AtomicU64::new(0)),
+            helpers_busy_ns: Padded(AtomicU64::new(0)),
+            in_passes_ns: AtomicU64::new(0),
+        }
+    }
+
+    /// The passes' times so far (read by the leader between passes).
+    pub fn times(&self) -> TeamTimes {
+        let d = |a: &AtomicU64| std::time::Duration::from_nanos(a.load(Ordering::Acquire));
+        TeamTimes {
+            in_passes: d(&self.in_passes_ns),
+            leader_busy: d(&self.leader_busy_ns),
+            helpers_busy: d(&self.helpers_busy_ns),
         }
     }
 
@@ -206,7 +247,11 @@ impl Team {
     /// are done. Called by the leader only.
     pub fn for_each(&self, n: usize, f: &(dyn Fn(usize) + Sync)) {
         if self.helpers == 0 || n <= 1 {
+            let t = std::time::Instant::now();
             (0..n).for_each(f);
+            let ns = elapsed_ns(t);
+            self.leader_busy_ns.fetch_add(ns, Ordering::Relaxed);
+            self.in_passes_ns.fetch_add(ns, Ordering::Relaxed);
             return;
         }
         let mut first = 0;
@@ -219,6 +264,7 @@ impl Team {
     }
 
     fn pass(&self, n: usize, f: &(dyn Fn(usize) + Sync)) {
+        let t = std::time::Instant::now();
         // SAFETY: the pointer outlives its use: this function returns only when every block
         // is done, after which no helper can claim a block of this pass (see `claim`).
         let erased: *const (dyn Fn(usize) + Sync) = unsafe { std::mem::transmute(f) };
@@ -227,9 +273,11 @@ impl Team {
         let epoch = (self.word.load(Ordering::Relaxed) >> 32).wrapping_add(1) & 0xFFFF_FFFF;
         self.word.store(epoch << 32 | n as u64, Ordering::Release);
         while let Some(i) = self.claim(End::Front) {
-            self.run_block(f, i);
+            self.run_block(f, i, &self.leader_busy_ns);
         }
         wait_until(|| self.done.load(Ordering::Acquire) >= n);
+        self.in_passes_ns
+            .fetch_add(elapsed_ns(t), Ordering::Relaxed);
         if self.panicked.load(Ordering::Acquire) {
             panic!("a worker thread panicked in a parallel pass");
         }
@@ -259,13 +307,16 @@ impl Team {
         }
     }
 
-    /// Runs one claimed block and counts it done. A panic is caught and recorded (the leader
-    /// raises it once every block is done: until then other threads may still use the
-    /// pass's closure, which lives on the leader's stack).
-    fn run_block(&self, f: &(dyn Fn(usize) + Sync), i: usize) {
+    /// Runs one claimed block, adds its wall time to `busy_ns` and counts it done. A panic
+    /// is caught and recorded (the leader raises it once every block is done: until then
+    /// other threads may still use the pass's closure, which lives on the leader's stack).
+    fn run_block(&self, f: &(dyn Fn(usize) + Sync), i: usize, busy_ns: &AtomicU64) {
+        let t = std::time::Instant::now();
         if std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| f(i))).is_err() {
             self.panicked.store(true, Ordering::Release);
         }
+        // Before the block is counted done, so the leader reads it once the pass is over.
+        busy_ns.fetch_add(elapsed_ns(t), Ordering::Relaxed);
         self.done.fetch_add(1, Ordering::Release);
     }
 
@@ -286,7 +337,7 @@ impl Team {
                 // SAFETY: block i of the running pass is claimed and not done, so the leader
                 // is waiting in `pass` and the closure it published is alive.
                 let f = unsafe { (*self.job.get()).expect("a pass publishes its closure") };
-                self.run_block(unsafe { &*f }, i);
+                self.run_block(unsafe { &*f }, i, &self.helpers_busy_ns);
                 idle = 0;
                 continue;
             }
@@ -309,6 +360,11 @@ fn pause(polls: u32) {
     } else {
         std::thread::yield_now();
     }
+}
+
+/// Nanoseconds since `t` (saturating: a run longer than 584 years is not expected).
+fn elapsed_ns(t: std::time::Instant) -> u64 {
+    u64::try_from(t.elapsed().as_nanos()).unwrap_or(u64::MAX)
 }
 
 /// Polls `ready` until it holds, pausing between polls.
@@ -404,6 +460,40 @@ mod tests {
                 });
             })
         });
+    }
+
+    /// The team's times account for its blocks: each of 16 blocks spins for at least 2 ms,
+    /// so the threads' busy time sums to at least 32 ms, no thread is busy longer than the
+    /// leader's time inside the pass, the pass takes no longer than the busy sum (the leader
+    /// waits only while a helper runs a block; 1 ms covers the claims and clock reads), and
+    /// on one thread busy and in-pass time are the same.
+    #[test]
+    fn team_times_account_for_blocks() {
+        let block = std::time::Duration::from_millis(2);
+        for threads in [1, 2] {
+            let times = pool(threads).install(|| {
+                with_team(threads, |team| {
+                    team.for_each(16, &|_| {
+                        let t = std::time::Instant::now();
+                        while t.elapsed() < block {
+                            std::hint::spin_loop();
+                        }
+                    });
+                    team.times()
+                })
+            });
+            let busy = times.leader_busy + times.helpers_busy;
+            assert!(busy >= 16 * block, "{threads} threads: {times:?}");
+            assert!(times.leader_busy <= times.in_passes, "{threads}: {times:?}");
+            if threads == 1 {
+                assert_eq!(times.helpers_busy, std::time::Duration::ZERO);
+                assert_eq!(times.leader_busy, times.in_passes);
+            } else {
+                assert!(times.helpers_busy <= times.in_passes, "{times:?}");
+                let slack = std::time::Duration::from_millis(1);
+                assert!(times.in_passes <= busy + slack, "{times:?}");
+            }
+        }
     }
 
     /// A panic in a block (whichever thread runs it) reaches the leader once the pass is

@@ -37,7 +37,7 @@ use super::integrate::{
 };
 use super::material::{Material, MaterialId, MaterialTable};
 use super::neighbor::{BuildInput, ContactLists, LevelSet};
-use super::parallel::{SharedMut, Team, fixed_chunk_sum, with_team};
+use super::parallel::{SharedMut, Team, TeamTimes, fixed_chunk_sum, with_team};
 use super::shape::ScaledClump;
 use super::timestep::{
     BodyInertia, DEFAULT_DESIGN_CONTACTS, DEFAULT_SAFETY, Partner, StepEstimate, StepEstimator,
@@ -140,6 +140,8 @@ pub struct Counters {
     pub contacts: Duration,
     /// Gather and final integration.
     pub gather: Duration,
+    /// What the threads did inside the parallel passes (busy and waiting).
+    pub team: TeamTimes,
 }
 
 impl Counters {
@@ -1416,7 +1418,11 @@ impl World {
         } else {
             1
         };
-        with_team(threads, |team| self.run_steps(steps, team))
+        with_team(threads, |team| {
+            let done = self.run_steps(steps, team);
+            self.counters.team += team.times();
+            done
+        })
     }
 
     /// The step loop of [`World::run`] (prepared, on the pool, with its team).
