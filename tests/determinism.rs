@@ -125,3 +125,48 @@ fn loose_spheres_in_a_long_run_equal_single_steps() {
         assert!(a.touching_wall_pairs() > 50, "{}", a.touching_wall_pairs());
     }
 }
+
+/// The travel bound that lets the body pass skip most rebuild-trigger checks changes nothing.
+/// A bed of loose spheres at rest (where the bound rules the checks out); then one sphere in
+/// twenty shaken sideways at 1 m/s, the direction reversed every 20 steps, so that their path
+/// soon exceeds half the skin while they stay near where the lists were built (the bound
+/// fails, and a rebuild called on it would come too early: measured, see below); then the same spheres thrown up
+/// at 5 m/s, so that the exact check must call rebuilds. The same bits and the same rebuilds
+/// as checking every sphere every step.
+#[test]
+fn rebuild_trigger_bound_changes_nothing() {
+    let run = |exact: bool| {
+        let mut w = lunar_dust::bench::settle_world(2000).unwrap();
+        w.debug_exact_rebuild_trigger(exact);
+        w.run(300).unwrap();
+        let set = |w: &mut World, v: Vec3| {
+            for i in (0..2000).step_by(20) {
+                let id = w.bodies().id[i];
+                w.set_velocity(id, v).unwrap();
+            }
+        };
+        let rebuilds = |w: &World| w.counters().rebuilds;
+        let quiet = rebuilds(&w);
+        for k in 0..10 {
+            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+            set(&mut w, Vec3::new(sign, 0.0, 0.0));
+            w.run(20).unwrap();
+        }
+        let shaken = rebuilds(&w);
+        set(&mut w, Vec3::new(0.1, -0.2, 5.0));
+        w.run(600).unwrap();
+        (snapshot(&w), [quiet, shaken, rebuilds(&w)])
+    };
+    let (bound, exact) = (run(false), run(true));
+    assert_eq!(bound.1, exact.1, "rebuilds at rest, shaken, thrown");
+    // (A rebuild called on the bound, skipping regardless, gave 5 rebuilds by the end of the
+    // shaking instead of 3: the equality above is what catches it.)
+    let [_, shaken, thrown] = exact.1;
+    assert!(
+        thrown >= shaken + 2,
+        "the thrown spheres should call rebuilds: {:?}",
+        exact.1
+    );
+    let differing = bound.0.iter().zip(&exact.0).filter(|(x, y)| x != y).count();
+    assert_eq!(differing, 0, "{differing} state words differ");
+}

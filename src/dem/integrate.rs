@@ -254,6 +254,39 @@ pub(crate) struct FreeSphereRun<'a> {
     pub bonds: Option<(&'a [Vec3], &'a [Vec3])>,
     /// Positions at the last neighbour build and clearances, when there is a build.
     pub build: Option<(&'a [Vec3], &'a [f64])>,
+    /// When set, the rebuild trigger is read only if [`TriggerBound`] cannot rule it out.
+    pub bound: Option<TriggerBound>,
+}
+
+/// What lets the tight loop skip the rebuild trigger (and the reads of the positions at the
+/// build and the clearances behind it): no free sphere can have moved more than `travel_m`
+/// plus this step's largest move since the build, and every clearance is at least the skin
+/// (see [`super::neighbor::ContactLists::clearance`]). When that bound on the excess,
+/// `travel + max|Δx| − skin/2` with a relative margin, lies at or below `skip_below` (a value
+/// the caller's rebuild test cannot reach), the loop returns the bound instead of the
+/// exact maximum: the rebuild decision is the same.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TriggerBound {
+    /// Largest possible distance from the build position of any free sphere before this
+    /// step's drift, m.
+    pub travel_m: f64,
+    /// Half the skin, m (clearances are at least the skin).
+    pub half_skin_m: f64,
+    /// Excess values at or below this cannot trigger a rebuild.
+    pub skip_below: f64,
+}
+
+/// Relative margin of the travel bound: above every rounding error of the sums and roots it
+/// is made of (a few parts in 1e16), far below any clearance.
+pub(crate) const TRAVEL_MARGIN: f64 = 1e-9;
+
+impl TriggerBound {
+    /// The bound on the excess `|x − x_build| − clearance/2` of a sphere that moved at most
+    /// `step_m` in this drift.
+    #[inline(always)]
+    pub fn excess_bound(&self, step_m: f64) -> f64 {
+        (self.travel_m + step_m) * (1.0 + TRAVEL_MARGIN) - self.half_skin_m * (1.0 - TRAVEL_MARGIN)
+    }
 }
 
 /// The close of one step and the open of the next for a run of free spheres (see
@@ -261,18 +294,18 @@ pub(crate) struct FreeSphereRun<'a> {
 /// `ω` with `T·dt/2I`; the same arithmetic, in the same order, as the body pass's general path
 /// for such a body ([`free_sphere_load`], [`half_kick`], [`nonfinite`] serve both), in one
 /// tight loop (no per-body dispatch). Returns the running maximum of
-/// the rebuild excess ([`past_trigger`], from `worst`) and whether a velocity became
-/// non-finite.
+/// the rebuild excess ([`past_trigger`], from `worst`; or its bound, see [`TriggerBound`]),
+/// whether a velocity became non-finite, and the largest squared move of a sphere, m².
 pub(crate) fn kick_drift_free_spheres(
     run: FreeSphereRun,
     gravity_mps2: Vec3,
     dt_s: f64,
     worst: f64,
-) -> (f64, bool) {
+) -> (f64, bool, f64) {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         #[target_feature(enable = "avx2")]
-        fn wide(run: FreeSphereRun, g: Vec3, dt: f64, worst: f64) -> (f64, bool) {
+        fn wide(run: FreeSphereRun, g: Vec3, dt: f64, worst: f64) -> (f64, bool, f64) {
             kick_drift::<false, true>(run, g, dt, worst)
         }
         if run.bonds.is_none() && run.build.is_some() {
@@ -294,7 +327,7 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
     g: Vec3,
     dt: f64,
     mut worst: f64,
-) -> (f64, bool) {
+) -> (f64, bool, f64) {
     let half_dt = 0.5 * dt;
     let n = run.kin.len();
     let (sums, applied, mass) = (&run.sums[..n], &run.applied[..n], &run.mass[..n]);
@@ -309,7 +342,10 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
     if BUILD {
         assert!(at_build.len() >= n && clearance.len() >= n);
     }
+    // With a bound the trigger waits until the run's largest move is known.
+    let exact_now = BUILD && run.bound.is_none();
     let mut bad = false;
+    let mut max_move2: f64 = 0.0;
     for (i, k) in run.kin.iter_mut().enumerate() {
         let bond = BONDS.then(|| (&bond_f[i], &bond_t[i]));
         let load = free_sphere_load(&applied[i], g, mass[i], &sums[i], bond);
@@ -319,8 +355,9 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
         bad |= nonfinite(&v_s, &w_s);
         half_kick(&mut v_s, &mut w_s, load, rates);
         let p_s = k.pos + v_s * dt;
+        max_move2 = max_move2.max((p_s - k.pos).norm_squared());
         (k.pos, k.vel, k.omega) = (p_s, v_s, w_s);
-        if BUILD {
+        if exact_now {
             worst = past_trigger(
                 worst,
                 (p_s - at_build[i]).norm_squared(),
@@ -328,12 +365,102 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
             );
         }
     }
-    (worst, bad)
+    if bad {
+        // Non-finite motion: no bound holds (the caller reports the error).
+        max_move2 = f64::INFINITY;
+    }
+    if let (true, Some(b)) = (BUILD, run.bound) {
+        let bound = b.excess_bound(max_move2.sqrt());
+        if bound <= b.skip_below {
+            worst = worst.max(bound);
+        } else {
+            for (i, k) in run.kin.iter().enumerate() {
+                worst = past_trigger(
+                    worst,
+                    (k.pos - at_build[i]).norm_squared(),
+                    0.5 * clearance[i],
+                );
+            }
+        }
+    }
+    (worst, bad, max_move2)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The tight loop's rebuild trigger with the travel bound: where the bound lies at or
+    /// below `skip_below` it is returned (and it is above the exact excess); where it does
+    /// not, the exact maximum comes back, the same bits as without a bound; the largest move
+    /// is returned either way, and a non-finite velocity makes it infinite.
+    #[test]
+    fn trigger_bound_skips_only_what_cannot_trigger() {
+        let dt = 1e-3;
+        let kin0: Vec<SphereKin> = (0..5)
+            .map(|i| SphereKin {
+                pos: Vec3::new(0.01 * i as f64, 0.02, 0.03),
+                radius: 1e-3,
+                vel: Vec3::new(1e-3 * i as f64, -2e-4, 5e-4),
+                omega: Vec3::zeros(),
+                inv_mass: 1.0,
+            })
+            .collect();
+        let at_build: Vec<Vec3> = kin0
+            .iter()
+            .map(|k| k.pos - Vec3::new(3e-5, 0.0, 0.0))
+            .collect();
+        let clearance = vec![2e-4; 5];
+        let sums = vec![SphereSum::default(); 5];
+        let (zeros, ones, ones3) = (
+            vec![Vec3::zeros(); 5],
+            vec![1.0; 5],
+            vec![Vec3::repeat(1.0); 5],
+        );
+        let go = |kin: &mut Vec<SphereKin>, bound: Option<TriggerBound>| {
+            let run = FreeSphereRun {
+                kin,
+                sums: &sums,
+                applied: &zeros,
+                mass: &ones,
+                inv_mass: &ones,
+                inv_inertia: &ones3,
+                bonds: None,
+                build: Some((&at_build, &clearance)),
+                bound,
+            };
+            kick_drift_free_spheres(run, Vec3::zeros(), dt, f64::NEG_INFINITY)
+        };
+        let (exact, bad, moved2) = go(&mut kin0.clone(), None);
+        assert!(!bad);
+        let fastest = 4e-3 * dt; // sphere 4's step along x dominates
+        let expected_move2 = (0..5)
+            .map(|i| (kin0[i].vel * dt).norm_squared())
+            .fold(0.0, f64::max);
+        assert!(
+            (moved2 - expected_move2).abs() <= 1e-9 * expected_move2,
+            "{moved2}"
+        );
+        assert!(moved2.sqrt() > 0.99 * fastest);
+        let bound = |skip_below| TriggerBound {
+            travel_m: 3e-5,
+            half_skin_m: 1e-4,
+            skip_below,
+        };
+        // Skipped: the bound comes back, above the exact excess.
+        let (skipped, _, m2) = go(&mut kin0.clone(), Some(bound(0.0)));
+        assert_eq!(skipped, bound(0.0).excess_bound(moved2.sqrt()));
+        assert!(skipped >= exact && skipped < 0.0, "{skipped} {exact}");
+        assert_eq!(m2, moved2);
+        // Not skipped: exactly the plain maximum.
+        let (checked, _, _) = go(&mut kin0.clone(), Some(bound(-1.0)));
+        assert_eq!(checked.to_bits(), exact.to_bits());
+        // A non-finite velocity: no bound, the exact path.
+        let mut wild = kin0.clone();
+        wild[2].vel.y = f64::NAN;
+        let (e, bad, m2) = go(&mut wild, Some(bound(0.0)));
+        assert!(bad && m2 == f64::INFINITY && e == f64::INFINITY, "{e} {m2}");
+    }
 
     /// Side by side, each lane turns exactly as the body would alone, also when one lane turns
     /// fast enough to leave the series.

@@ -31,9 +31,9 @@ use super::error::{
 };
 use super::forces::{ForceInput, SphereSum, SphereSums, contact_pass};
 use super::integrate::{
-    FreeSphereRun, angular_speed_squared, angular_velocity, free_rotation_lanes, free_sphere_load,
-    half_kick, kick_drift_free_spheres, nonfinite, past_trigger, prescribed_rotation,
-    rotational_energy,
+    FreeSphereRun, TriggerBound, angular_speed_squared, angular_velocity, free_rotation_lanes,
+    free_sphere_load, half_kick, kick_drift_free_spheres, nonfinite, past_trigger,
+    prescribed_rotation, rotational_energy,
 };
 use super::material::{Material, MaterialId, MaterialTable};
 use super::neighbor::{BuildInput, ContactLists, LevelSet};
@@ -191,8 +191,9 @@ pub struct World {
     pub(crate) materials: MaterialTable,
     pub(crate) walls: Vec<Wall>,
     pub(crate) wall_force: Vec<Vec3>,
-    /// Per force block, the body pass's largest excess over the rebuild trigger (scratch).
-    block_excess: Vec<f64>,
+    /// Per force block, the body pass's largest excess over the rebuild trigger and largest
+    /// squared move of a free sphere (scratch).
+    block_excess: Vec<(f64, f64)>,
     pub(crate) bodies: Bodies,
     pub(crate) spheres: Spheres,
     pub(crate) index_of: Vec<u32>,
@@ -205,6 +206,13 @@ pub struct World {
     pub(crate) levels: LevelSet,
     pos_at_build: Vec<Vec3>,
     wall_travel_m: f64,
+    /// Largest distance any free one-sphere body can have moved since the last build, m:
+    /// the sum over drifts of the largest move (see [`TriggerBound`]).
+    free_travel_m: f64,
+    /// Half the skin of the last build, m (every clearance is at least the skin).
+    build_half_skin_m: f64,
+    /// Test support: check every free sphere's rebuild trigger, never the bound.
+    exact_trigger: bool,
     pub(crate) dt_s: f64,
     estimate: Option<StepEstimate>,
     skin_m: f64,
@@ -264,6 +272,9 @@ impl World {
             levels: LevelSet::default(),
             pos_at_build: Vec::new(),
             wall_travel_m: 0.0,
+            free_travel_m: 0.0,
+            build_half_skin_m: 0.0,
+            exact_trigger: false,
             dt_s: 0.0,
             estimate: None,
             skin_m: 0.0,
@@ -820,6 +831,8 @@ impl World {
         self.pos_at_build
             .extend(self.spheres.kin.iter().map(|k| k.pos));
         self.wall_travel_m = 0.0;
+        self.free_travel_m = 0.0;
+        self.build_half_skin_m = 0.5 * self.skin_m;
         self.needs_rebuild = false;
         self.counters.rebuilds += 1;
         self.counters.neighbor += t.elapsed();
@@ -998,8 +1011,10 @@ impl World {
 
     /// One pass over the awake bodies doing the parts of a step given by `pass`; when it
     /// drifts, returns how far past the rebuild trigger the worst sphere is: the largest
-    /// `|x − x_build| − clearance/2` (negative while no rebuild is due), m.
-    fn body_pass(&mut self, pass: BodyPass, team: &Team) -> DemResult<f64> {
+    /// `|x − x_build| − clearance/2` (negative while no rebuild is due), m, or for runs of
+    /// free spheres a bound on it when that bound lies at or below `skip_below` (which the
+    /// caller's rebuild test cannot reach: the decision is the same, see [`TriggerBound`]).
+    fn body_pass(&mut self, pass: BodyPass, team: &Team, skip_below: f64) -> DemResult<f64> {
         let t = Instant::now();
         let dt = self.dt_s;
         let half_dt = 0.5 * dt;
@@ -1075,7 +1090,7 @@ impl World {
         };
         // A step of body `b`. In a drift a free clump's turn is left to the caller (None), so
         // that several turn side by side, see [`free_rotation_lanes`].
-        let body_step = |b: usize, worst: f64| -> Option<f64> {
+        let body_step = |b: usize, worst: f64, moved2: &mut f64| -> Option<f64> {
             let range = sstart[b] as usize..sstart[b + 1] as usize;
             let free = motion[b] == Motion::Free;
             // SAFETY: body b and its sphere range are touched by task b only.
@@ -1113,6 +1128,7 @@ impl World {
                     }
                     half_kick(&mut v_s, &mut w_s, (f, tq), rates);
                     let p_s = k.pos + v_s * dt;
+                    *moved2 = moved2.max((p_s - k.pos).norm_squared());
                     (k.pos, k.vel, k.omega) = (p_s, v_s, w_s);
                     return Some(if have_build {
                         past_trigger(
@@ -1198,10 +1214,17 @@ impl World {
         // from the same helpers).
         let close_open = pass.gather && pass.final_kick && pass.drift;
         let plain = |b: usize| single[b] && motion[b] == Motion::Free;
-        let block_task = |blk: usize| -> f64 {
+        let bound = (have_build && pass.drift && !self.exact_trigger).then_some(TriggerBound {
+            travel_m: self.free_travel_m,
+            half_skin_m: self.build_half_skin_m,
+            skip_below,
+        });
+        // A block's largest excess (or its bound) and the largest squared move of its free
+        // spheres.
+        let block_task = |blk: usize| -> (f64, f64) {
             let bodies = &awake[awake_block[blk] as usize..awake_block[blk + 1] as usize];
             if bodies.is_empty() {
-                return f64::NEG_INFINITY;
+                return (f64::NEG_INFINITY, 0.0);
             }
             if pass.gather {
                 let r = cross.spheres(blk);
@@ -1231,6 +1254,7 @@ impl World {
                     .fold(worst, |w, &b| place_spheres(b as usize, w))
             };
             let mut worst = f64::NEG_INFINITY;
+            let mut moved2: f64 = 0.0;
             let mut turning = [0u32; TURN_LANES];
             let mut n = 0;
             let mut at = 0;
@@ -1259,10 +1283,12 @@ impl World {
                             bonds: has_bonds.then(|| (&bond_f[bs.clone()], &bond_t[bs.clone()])),
                             build: have_build
                                 .then(|| (&pos_at_build[ss.clone()], &clearance[ss.clone()])),
+                            bound,
                         }
                     };
-                    let (w, nonfinite) = kick_drift_free_spheres(run, g, dt, worst);
+                    let (w, nonfinite, m2) = kick_drift_free_spheres(run, g, dt, worst);
                     worst = w;
+                    moved2 = moved2.max(m2);
                     if nonfinite {
                         bad.store(true, Ordering::Relaxed);
                     }
@@ -1270,7 +1296,7 @@ impl World {
                     continue;
                 }
                 at += 1;
-                match body_step(b, worst) {
+                match body_step(b, worst, &mut moved2) {
                     Some(e) => worst = e,
                     None => {
                         turning[n] = b as u32;
@@ -1285,7 +1311,7 @@ impl World {
             if n > 0 {
                 worst = turn(&turning[..n], worst);
             }
-            worst
+            (worst, moved2)
         };
         // Each wall's total force from the last force pass (on the sphere side, negated), in
         // slot order: one sequential sum, run beside the blocks rather than before them.
@@ -1302,15 +1328,16 @@ impl World {
             }
         };
         let nblocks = cross.block_count();
-        let excess = if nblocks <= 1 || awake.len() < 2 * super::parallel::MIN_TASK_LEN {
+        let most = |a: (f64, f64), b: (f64, f64)| (a.0.max(b.0), a.1.max(b.1));
+        let (excess, moved2) = if nblocks <= 1 || awake.len() < 2 * super::parallel::MIN_TASK_LEN {
             sum_walls();
             (0..nblocks)
                 .map(block_task)
-                .fold(f64::NEG_INFINITY, f64::max)
+                .fold((f64::NEG_INFINITY, 0.0), most)
         } else {
             // Task 0 sums the walls, task 1 + k runs block k; the largest excess is taken
             // over the blocks afterwards.
-            self.block_excess.resize(nblocks, f64::NEG_INFINITY);
+            self.block_excess.resize(nblocks, (f64::NEG_INFINITY, 0.0));
             let excess = SharedMut::new(&mut self.block_excess);
             team.for_each(nblocks + 1, &|t| match t {
                 0 => sum_walls(),
@@ -1320,8 +1347,11 @@ impl World {
             self.block_excess
                 .iter()
                 .copied()
-                .fold(f64::NEG_INFINITY, f64::max)
+                .fold((f64::NEG_INFINITY, 0.0), most)
         };
+        if pass.drift {
+            self.free_travel_m += moved2.sqrt();
+        }
         self.counters.integrate += t.elapsed();
         if bad.load(Ordering::Relaxed) {
             return Err(self.first_non_finite());
@@ -1438,18 +1468,26 @@ impl World {
             self.contact_forces(0.0, team);
             self.bond_forces(0.0);
             self.refresh_activity();
-            self.body_pass(BodyPass::GATHER, team)?;
+            self.body_pass(BodyPass::GATHER, team, f64::NEG_INFINITY)?;
             self.forces_valid = true;
         }
         self.refresh_activity();
-        let mut excess = self.body_pass(BodyPass::OPEN, team)?;
+        // The walls' speeds hold through a run. The rebuild test after a drift is
+        // `excess + wall_travel + wall_speed·dt > 0`: an excess at or below `skip_below` cannot
+        // pass it (the same sum, bit for bit, as the one the test adds).
+        let wall_speed = self
+            .walls
+            .iter()
+            .map(|w| w.velocity_mps.norm())
+            .fold(0.0, f64::max);
+        let wall_step_m = wall_speed * self.dt_s;
+        let skip_below = |wall_travel_m: f64| -(wall_travel_m + wall_step_m);
+        let mut excess = self.body_pass(BodyPass::OPEN, team, skip_below(self.wall_travel_m))?;
         for k in 0..steps {
-            let mut wall_speed: f64 = 0.0;
             for w in &mut self.walls {
                 w.advance(self.dt_s);
-                wall_speed = wall_speed.max(w.velocity_mps.norm());
             }
-            self.wall_travel_m += wall_speed * self.dt_s;
+            self.wall_travel_m += wall_step_m;
             if self.needs_rebuild || excess + self.wall_travel_m > 0.0 {
                 if self.needs_rebuild {
                     self.counters.forced_rebuilds += 1;
@@ -1469,7 +1507,7 @@ impl World {
             } else {
                 BodyPass::CLOSE_OPEN
             };
-            excess = self.body_pass(pass, team)?;
+            excess = self.body_pass(pass, team, skip_below(self.wall_travel_m))?;
         }
         Ok(())
     }
@@ -1837,6 +1875,13 @@ impl World {
 }
 
 impl World {
+    /// Test support: checks every free sphere's rebuild trigger in every drift instead of
+    /// ruling most out by the travel bound (the results must be the same bit for bit).
+    #[doc(hidden)]
+    pub fn debug_exact_rebuild_trigger(&mut self, on: bool) {
+        self.exact_trigger = on;
+    }
+
     /// Test support: forgets every contact's tangential history.
     #[doc(hidden)]
     pub fn debug_forget_contact_history(&mut self) {
