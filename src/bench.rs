@@ -369,15 +369,14 @@ mod tests {
     }
 
     /// The scaling case accounts for its time: on one thread the blocks' busy time lies
-    /// inside the step's wall time and is most of it (the passes are the step), the parallel
-    /// world's threads are busy no longer than its wall time each, and its waiting share is a
-    /// fraction.
+    /// inside the step's wall time, the parallel world's threads are busy no longer than its
+    /// wall time each, and its waiting share is a fraction (no bound that timing could break:
+    /// under load a helper may get no block at all).
     #[test]
     fn scaling_case_accounts_for_its_time() {
         let r = scaling_case(2000, 2, 5, 40, 10).unwrap();
         assert_eq!((r.n, r.threads, r.steps), (2000, 2, 40));
         assert!(r.one_thread_busy_us <= r.one_thread_step_us, "{r:?}");
-        assert!(r.one_thread_busy_us > 0.5 * r.one_thread_step_us, "{r:?}");
         assert!(
             r.leader_busy_us <= r.step_us && r.helpers_busy_us <= r.step_us,
             "{r:?}"

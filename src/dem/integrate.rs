@@ -200,18 +200,22 @@ pub(crate) fn past_trigger(worst: f64, d2: f64, half_clearance_m: f64) -> f64 {
 /// The load on a free one-sphere body, `F = F_applied + m·g + ΣF_contact (+ F_bond)` and
 /// `T = ΣT_contact (+ T_bond)`, added in this order: the body pass's general path and its
 /// tight loop ([`kick_drift_free_spheres`]) both take it from here, so they agree to the bit.
+/// `applied` = None stands for a zero applied force, which the caller may pass when no body
+/// has one and no component of a body's `m·g` is −0 (then `+0 + m·g` is `m·g` to the bit).
 #[inline(always)]
 pub(crate) fn free_sphere_load(
-    applied: &Vec3,
+    applied: Option<&Vec3>,
     gravity_mps2: Vec3,
     mass_kg: f64,
     contacts: &SphereSum,
     bond: Option<(&Vec3, &Vec3)>,
 ) -> (Vec3, Vec3) {
-    let (mut f, mut tq) = (
-        applied + gravity_mps2 * mass_kg + contacts.force(),
-        contacts.torque(),
-    );
+    let weight = gravity_mps2 * mass_kg;
+    let external = match applied {
+        Some(a) => a + weight,
+        None => weight,
+    };
+    let (mut f, mut tq) = (external + contacts.force(), contacts.torque());
     if let Some((bf, bt)) = bond {
         f += bf;
         tq += bt;
@@ -242,12 +246,11 @@ pub(crate) struct FreeSphereRun<'a> {
     pub kin: &'a mut [SphereKin],
     /// Contact force and torque totals of the last force pass.
     pub sums: &'a [SphereSum],
-    /// Applied force on each body, N.
-    pub applied: &'a [Vec3],
-    /// Mass of each body, kg.
+    /// Applied force on each body, N; None when every body's is zero (see
+    /// [`free_sphere_load`]).
+    pub applied: Option<&'a [Vec3]>,
+    /// Mass of each body, kg (1/m is the kinematics record's, the body's value to the bit).
     pub mass: &'a [f64],
-    /// 1/m, 1/kg.
-    pub inv_mass: &'a [f64],
     /// Reciprocal principal moments, 1/(kg m²) (a sphere is isotropic: `.x` is used).
     pub inv_inertia: &'a [Vec3],
     /// Bond force and torque totals, when the world has bonds.
@@ -330,8 +333,8 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
 ) -> (f64, bool, f64) {
     let half_dt = 0.5 * dt;
     let n = run.kin.len();
-    let (sums, applied, mass) = (&run.sums[..n], &run.applied[..n], &run.mass[..n]);
-    let (inv_mass, inv_inertia) = (&run.inv_mass[..n], &run.inv_inertia[..n]);
+    let (sums, mass, inv_inertia) = (&run.sums[..n], &run.mass[..n], &run.inv_inertia[..n]);
+    let applied = run.applied.map(|a| &a[..n]);
     let none: (&[Vec3], &[Vec3]) = (&[], &[]);
     let (bond_f, bond_t) = run.bonds.unwrap_or(none);
     let nothing: (&[Vec3], &[f64]) = (&[], &[]);
@@ -348,8 +351,8 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
     let mut max_move2: f64 = 0.0;
     for (i, k) in run.kin.iter_mut().enumerate() {
         let bond = BONDS.then(|| (&bond_f[i], &bond_t[i]));
-        let load = free_sphere_load(&applied[i], g, mass[i], &sums[i], bond);
-        let rates = (inv_mass[i] * half_dt, inv_inertia[i].x * half_dt);
+        let load = free_sphere_load(applied.map(|a| &a[i]), g, mass[i], &sums[i], bond);
+        let rates = (k.inv_mass * half_dt, inv_inertia[i].x * half_dt);
         let (mut v_s, mut w_s) = (k.vel, k.omega);
         half_kick(&mut v_s, &mut w_s, load, rates);
         bad |= nonfinite(&v_s, &w_s);
@@ -390,6 +393,34 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
 mod tests {
     use super::*;
 
+    /// A zero applied force left out gives the load to the bit (weights without a −0
+    /// component, as the caller ensures), and an applied force is added.
+    #[test]
+    fn zero_applied_force_may_be_left_out() {
+        let sum = SphereSum::default();
+        for g in [
+            Vec3::new(0.0, 0.0, -1.62),
+            Vec3::new(3.0, 0.0, 9.81),
+            Vec3::zeros(),
+        ] {
+            for m in [1e-5, 2.5, 7.0e3] {
+                let with = free_sphere_load(Some(&Vec3::zeros()), g, m, &sum, None);
+                let without = free_sphere_load(None, g, m, &sum, None);
+                let bits = |v: Vec3| v.map(f64::to_bits);
+                assert_eq!(bits(with.0), bits(without.0), "g {g:?} m {m}");
+                assert_eq!(bits(with.1), bits(without.1));
+            }
+        }
+        let pushed = free_sphere_load(
+            Some(&Vec3::new(1.0, 0.0, 0.0)),
+            Vec3::zeros(),
+            2.0,
+            &sum,
+            None,
+        );
+        assert_eq!(pushed.0, Vec3::new(1.0, 0.0, 0.0));
+    }
+
     /// The tight loop's rebuild trigger with the travel bound: where the bound lies at or
     /// below `skip_below` it is returned (and it is above the exact excess); where it does
     /// not, the exact maximum comes back, the same bits as without a bound; the largest move
@@ -412,18 +443,13 @@ mod tests {
             .collect();
         let clearance = vec![2e-4; 5];
         let sums = vec![SphereSum::default(); 5];
-        let (zeros, ones, ones3) = (
-            vec![Vec3::zeros(); 5],
-            vec![1.0; 5],
-            vec![Vec3::repeat(1.0); 5],
-        );
+        let (ones, ones3) = (vec![1.0; 5], vec![Vec3::repeat(1.0); 5]);
         let go = |kin: &mut Vec<SphereKin>, bound: Option<TriggerBound>| {
             let run = FreeSphereRun {
                 kin,
                 sums: &sums,
-                applied: &zeros,
+                applied: None,
                 mass: &ones,
-                inv_mass: &ones,
                 inv_inertia: &ones3,
                 bonds: None,
                 build: Some((&at_build, &clearance)),

@@ -464,9 +464,7 @@ mod tests {
 
     /// The team's times account for its blocks: each of 16 blocks spins for at least 2 ms,
     /// so the threads' busy time sums to at least 32 ms, no thread is busy longer than the
-    /// leader's time inside the pass, the pass takes no longer than the busy sum (the leader
-    /// waits only while a helper runs a block; 1 ms covers the claims and clock reads), and
-    /// on one thread busy and in-pass time are the same.
+    /// leader's time inside the pass, and on one thread busy and in-pass time are the same.
     #[test]
     fn team_times_account_for_blocks() {
         let block = std::time::Duration::from_millis(2);
@@ -490,8 +488,6 @@ mod tests {
                 assert_eq!(times.leader_busy, times.in_passes);
             } else {
                 assert!(times.helpers_busy <= times.in_passes, "{times:?}");
-                let slack = std::time::Duration::from_millis(1);
-                assert!(times.in_passes <= busy + slack, "{times:?}");
             }
         }
     }

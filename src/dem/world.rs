@@ -213,6 +213,10 @@ pub struct World {
     build_half_skin_m: f64,
     /// Test support: check every free sphere's rebuild trigger, never the bound.
     exact_trigger: bool,
+    /// Whether the free-sphere loop must read the applied forces: some body has one, or a
+    /// component of some body's weight is −0 (see [`free_sphere_load`]); set at the start of
+    /// each run.
+    any_applied_force: bool,
     pub(crate) dt_s: f64,
     estimate: Option<StepEstimate>,
     skin_m: f64,
@@ -275,6 +279,7 @@ impl World {
             free_travel_m: 0.0,
             build_half_skin_m: 0.0,
             exact_trigger: false,
+            any_applied_force: true,
             dt_s: 0.0,
             estimate: None,
             skin_m: 0.0,
@@ -1102,7 +1107,7 @@ impl World {
                     let k = kin.get(s);
                     let (f, tq) = if pass.gather {
                         let bond = has_bonds.then(|| (&bond_f[b], &bond_t[b]));
-                        free_sphere_load(&applied[b], g, mass[b], sums.get(s), bond)
+                        free_sphere_load(Some(&applied[b]), g, mass[b], sums.get(s), bond)
                     } else {
                         (*force.get(b), *torque.get(b))
                     };
@@ -1214,6 +1219,7 @@ impl World {
         // from the same helpers).
         let close_open = pass.gather && pass.final_kick && pass.drift;
         let plain = |b: usize| single[b] && motion[b] == Motion::Free;
+        let read_applied = self.any_applied_force;
         let bound = (have_build && pass.drift && !self.exact_trigger).then_some(TriggerBound {
             travel_m: self.free_travel_m,
             half_skin_m: self.build_half_skin_m,
@@ -1276,9 +1282,8 @@ impl World {
                         FreeSphereRun {
                             kin: kin.slice(ss.clone()),
                             sums: &*sums.slice(ss.clone()),
-                            applied: &applied[bs.clone()],
+                            applied: read_applied.then(|| &applied[bs.clone()]),
                             mass: &mass[bs.clone()],
-                            inv_mass: &inv_mass[bs.clone()],
                             inv_inertia: &inv_inertia[bs.clone()],
                             bonds: has_bonds.then(|| (&bond_f[bs.clone()], &bond_t[bs.clone()])),
                             build: have_build
@@ -1442,6 +1447,14 @@ impl World {
 
     fn run_on_pool(&mut self, steps: u64) -> DemResult<()> {
         self.prepare()?;
+        // A zero applied force may be left out where `+0 + m·g` is `m·g` to the bit: unless
+        // a component of m·g is −0 (a −0 in g, or one that underflows).
+        let g = self.params.gravity_mps2;
+        let nonzero = |v: &Vec3| v.iter().any(|c| c.to_bits() != 0);
+        let negative_zero = |v: &Vec3| v.iter().any(|c| c.to_bits() == (-0.0f64).to_bits());
+        self.any_applied_force = (self.bodies.applied_force.iter())
+            .zip(&self.bodies.mass)
+            .any(|(a, &m)| nonzero(a) || negative_zero(&(g * m)));
         // A world of one force block has nothing to share out: no helper is woken for it.
         let threads = if self.sums.block_count() > 1 {
             rayon::current_num_threads()
