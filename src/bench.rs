@@ -261,9 +261,10 @@ pub fn scaling_case(
         done += len;
     }
     let steal = steal_pct(cpu_before, cpu_times());
-    let per_step_us = |d: std::time::Duration| d.as_secs_f64() * 1e6 / steps.max(1) as f64;
+    let per_step_us = |seconds: f64| seconds * 1e6 / steps.max(1) as f64;
+    let busy_us = |d: std::time::Duration| per_step_us(d.as_secs_f64());
     let (one, many) = (worlds[0].counters().team, worlds[1].counters().team);
-    let busy = per_step_us(many.leader_busy) + per_step_us(many.helpers_busy);
+    let busy = busy_us(many.leader_busy) + busy_us(many.helpers_busy);
     let rate = |wall: f64| n as f64 * steps as f64 / wall;
     Ok(ScalingRow {
         n,
@@ -271,16 +272,21 @@ pub fn scaling_case(
         steps,
         one_thread_sphere_steps_per_s: rate(wall_s[0]),
         sphere_steps_per_s: rate(wall_s[1]),
-        one_thread_step_us: wall_s[0] * 1e6 / steps.max(1) as f64,
-        step_us: wall_s[1] * 1e6 / steps.max(1) as f64,
-        one_thread_busy_us: per_step_us(one.leader_busy),
-        leader_busy_us: per_step_us(many.leader_busy),
-        helpers_busy_us: per_step_us(many.helpers_busy),
-        work_inflation: busy / per_step_us(one.leader_busy).max(f64::MIN_POSITIVE),
+        one_thread_step_us: per_step_us(wall_s[0]),
+        step_us: per_step_us(wall_s[1]),
+        one_thread_busy_us: busy_us(one.leader_busy),
+        leader_busy_us: busy_us(many.leader_busy),
+        helpers_busy_us: busy_us(many.helpers_busy),
+        work_inflation: busy / busy_us(one.leader_busy).max(f64::MIN_POSITIVE),
         waiting_fraction: 1.0
-            - busy / (threads as f64 * per_step_us(many.in_passes)).max(f64::MIN_POSITIVE),
+            - busy / (threads as f64 * busy_us(many.in_passes)).max(f64::MIN_POSITIVE),
         steal_pct: steal,
     })
+}
+
+/// A steal figure for a table: one decimal, or "-" where unknown.
+fn steal_cell(steal_pct: Option<f64>) -> String {
+    steal_pct.map_or("-".into(), |p| format!("{p:.1}"))
 }
 
 /// Formats rows as the scaling table.
@@ -306,7 +312,7 @@ pub fn scaling_table(rows: &[ScalingRow]) -> String {
             r.helpers_busy_us,
             r.work_inflation,
             100.0 * r.waiting_fraction,
-            r.steal_pct.map_or("-".into(), |p| format!("{p:.1}"))
+            steal_cell(r.steal_pct)
         );
     }
     s
@@ -334,7 +340,7 @@ pub fn table(rows: &[BenchRow]) -> String {
                 .map(|x| format!("{:.0}", 100.0 * x))
                 .collect::<Vec<_>>()
                 .join("/"),
-            r.steal_pct.map_or("-".into(), |p| format!("{p:.1}"))
+            steal_cell(r.steal_pct)
         );
     }
     s

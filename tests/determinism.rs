@@ -130,9 +130,9 @@ fn loose_spheres_in_a_long_run_equal_single_steps() {
 /// A bed of loose spheres at rest (where the bound rules the checks out); then one sphere in
 /// twenty shaken sideways at 1 m/s, the direction reversed every 20 steps, so that their path
 /// soon exceeds half the skin while they stay near where the lists were built (the bound
-/// fails, and a rebuild called on it would come too early: measured, see below); then the same spheres thrown up
-/// at 5 m/s, so that the exact check must call rebuilds. The same bits and the same rebuilds
-/// as checking every sphere every step.
+/// fails, and a rebuild called on it would come too early: measured, see below); then the
+/// same spheres thrown up at 5 m/s, so that the exact check must call rebuilds. The same bits
+/// and the same rebuilds as checking every sphere every step.
 #[test]
 fn rebuild_trigger_bound_changes_nothing() {
     let run = |exact: bool| {

@@ -345,8 +345,6 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
     if BUILD {
         assert!(at_build.len() >= n && clearance.len() >= n);
     }
-    // With a bound the trigger waits until the run's largest move is known.
-    let exact_now = BUILD && run.bound.is_none();
     let mut bad = false;
     let mut max_move2: f64 = 0.0;
     for (i, k) in run.kin.iter_mut().enumerate() {
@@ -360,29 +358,26 @@ fn kick_drift<const BONDS: bool, const BUILD: bool>(
         let p_s = k.pos + v_s * dt;
         max_move2 = max_move2.max((p_s - k.pos).norm_squared());
         (k.pos, k.vel, k.omega) = (p_s, v_s, w_s);
-        if exact_now {
-            worst = past_trigger(
-                worst,
-                (p_s - at_build[i]).norm_squared(),
-                0.5 * clearance[i],
-            );
-        }
     }
     if bad {
         // Non-finite motion: no bound holds (the caller reports the error).
         max_move2 = f64::INFINITY;
     }
-    if let (true, Some(b)) = (BUILD, run.bound) {
-        let bound = b.excess_bound(max_move2.sqrt());
-        if bound <= b.skip_below {
-            worst = worst.max(bound);
-        } else {
-            for (i, k) in run.kin.iter().enumerate() {
-                worst = past_trigger(
-                    worst,
-                    (k.pos - at_build[i]).norm_squared(),
-                    0.5 * clearance[i],
-                );
+    if BUILD {
+        // The trigger waits until the run's largest move is known: the bound may rule it out.
+        let bound = run
+            .bound
+            .map(|b| (b.excess_bound(max_move2.sqrt()), b.skip_below));
+        match bound {
+            Some((excess, skip_below)) if excess <= skip_below => worst = worst.max(excess),
+            _ => {
+                for (i, k) in run.kin.iter().enumerate() {
+                    worst = past_trigger(
+                        worst,
+                        (k.pos - at_build[i]).norm_squared(),
+                        0.5 * clearance[i],
+                    );
+                }
             }
         }
     }
