@@ -46,14 +46,21 @@ const PREFETCH_AHEAD: usize = 24;
 /// Asks for the cache lines of `v` (a hint; no effect on results).
 #[inline(always)]
 fn prefetch<T>(v: &T) {
+    prefetch_at(v as *const T);
+}
+
+/// Asks for the cache lines of a `T` at `v`, which need not be valid: a prefetch never
+/// faults (a hint; no effect on results).
+#[inline(always)]
+fn prefetch_at<T>(v: *const T) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-        let p = (v as *const T).cast::<i8>();
-        // SAFETY: a prefetch never faults and `p .. p + size_of::<T>()` is one live value.
+        let p = v.cast::<i8>();
+        // SAFETY: a prefetch never faults, whatever the address (wrapping arithmetic only).
         unsafe {
             _mm_prefetch::<_MM_HINT_T0>(p);
-            _mm_prefetch::<_MM_HINT_T0>(p.add(std::mem::size_of::<T>() - 1));
+            _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(std::mem::size_of::<T>() - 1));
         }
     }
     #[cfg(not(target_arch = "x86_64"))]
@@ -363,53 +370,52 @@ impl CrossView<'_> {
     }
 }
 
+/// A group's records, one per lane, found (and their indices checked) before the gather.
+struct GroupRefs<'a, const N: usize> {
+    owner: [&'a SphereKin; N],
+    partner: [&'a SphereKin; N],
+    xi: [&'a Vec3; N],
+}
+
 /// A group gathered into lanes: the owners' kinematics, the partners', the pairs' histories.
 type Gathered<const N: usize> = (KinLanes<Lanes<N>>, KinLanes<Lanes<N>>, V3<Lanes<N>>);
 
 /// The kinematics of spheres `s` (one per lane), column by column: any width, any processor.
 #[inline(always)]
-fn column_side<const N: usize>(kin: &[SphereKin], s: &[usize; N]) -> KinLanes<Lanes<N>> {
+fn column_side<const N: usize>(r: &[&SphereKin; N]) -> KinLanes<Lanes<N>> {
     #[inline(always)]
-    fn col<const N: usize>(
-        kin: &[SphereKin],
-        s: &[usize; N],
-        f: impl Fn(&SphereKin) -> f64,
-    ) -> Lanes<N> {
-        Lanes(std::array::from_fn(|l| f(&kin[s[l]])))
+    fn col<const N: usize>(r: &[&SphereKin; N], f: impl Fn(&SphereKin) -> f64) -> Lanes<N> {
+        Lanes(std::array::from_fn(|l| f(r[l])))
     }
     KinLanes {
         pos: V3::new(
-            col(kin, s, |k| k.pos.x),
-            col(kin, s, |k| k.pos.y),
-            col(kin, s, |k| k.pos.z),
+            col(r, |k| k.pos.x),
+            col(r, |k| k.pos.y),
+            col(r, |k| k.pos.z),
         ),
-        radius: col(kin, s, |k| k.radius),
+        radius: col(r, |k| k.radius),
         vel: V3::new(
-            col(kin, s, |k| k.vel.x),
-            col(kin, s, |k| k.vel.y),
-            col(kin, s, |k| k.vel.z),
+            col(r, |k| k.vel.x),
+            col(r, |k| k.vel.y),
+            col(r, |k| k.vel.z),
         ),
         omega: V3::new(
-            col(kin, s, |k| k.omega.x),
-            col(kin, s, |k| k.omega.y),
-            col(kin, s, |k| k.omega.z),
+            col(r, |k| k.omega.x),
+            col(r, |k| k.omega.y),
+            col(r, |k| k.omega.z),
         ),
-        inv_mass: col(kin, s, |k| k.inv_mass),
+        inv_mass: col(r, |k| k.inv_mass),
     }
 }
 
-/// Phase 2's gather, column by column: any width, any processor. Lane `l` holds owner
-/// `idx[l].0`, partner `idx[l].1` and history slot `idx[l].2`.
+/// Phase 2's gather, column by column: any width, any processor. Lane `l` holds the records
+/// `g.owner[l]` and `g.partner[l]` and the history `g.xi[l]`.
 #[inline(always)]
-fn column_gather<const N: usize>(
-    kin: &[SphereKin],
-    xis: &[Vec3],
-    idx: &[(usize, usize, usize); N],
-) -> Gathered<N> {
-    let c = |c: usize| Lanes::<N>(std::array::from_fn(|l| xis[idx[l].2][c]));
+fn column_gather<const N: usize>(g: &GroupRefs<N>) -> Gathered<N> {
+    let c = |c: usize| Lanes::<N>(std::array::from_fn(|l| g.xi[l][c]));
     (
-        column_side(kin, &idx.map(|t| t.0)),
-        column_side(kin, &idx.map(|t| t.1)),
+        column_side(&g.owner),
+        column_side(&g.partner),
         V3::new(c(0), c(1), c(2)),
     )
 }
@@ -441,15 +447,15 @@ macro_rules! transpose4 {
     }};
 }
 
-/// The kinematics of spheres `$sphere` (an array of `$n` indices, 4 or 8) with AVX2, the
+/// The kinematics records `$records` (a reference to `$n` of them, 4 or 8) with AVX2, the
 /// same values as [`column_side`]: each record is read as three 32-byte rows and transposed in
 /// registers (instead of 11 scalar loads and inserts per lane). A macro so that it expands
 /// inside the AVX2 functions and closures that use it (it needs their target feature).
 #[cfg(target_arch = "x86_64")]
 macro_rules! avx2_side {
-    ($n:literal, $kin:expr, $sphere:expr) => {{
+    ($n:literal, $records:expr) => {{
         use std::arch::x86_64::*;
-        let (kin, sphere): (&[SphereKin], [usize; $n]) = ($kin, $sphere);
+        let records: &[&SphereKin; $n] = $records;
         /// Groups of four lanes.
         const H: usize = $n / 4;
         // SAFETY: H 4-lane vectors are $n f64 in lane order.
@@ -460,7 +466,7 @@ macro_rules! avx2_side {
         // inv_mass (80-87); rows at 0, 32 and 56 cover it without reading past the record.
         let rows = |h: usize, at: usize| {
             let row = |l: usize| {
-                let r: *const SphereKin = &kin[sphere[4 * h + l]];
+                let r: *const SphereKin = records[4 * h + l];
                 // SAFETY: bytes at..at + 32 lie inside the 88-byte record.
                 unsafe { _mm256_loadu_pd(r.cast::<u8>().add(at).cast::<f64>()) }
             };
@@ -486,7 +492,7 @@ macro_rules! avx2_side {
 #[cfg(target_arch = "x86_64")]
 macro_rules! avx2_gather {
     ($n:literal) => {
-        |kin: &[SphereKin], xis: &[Vec3], idx: &[(usize, usize, usize); $n]| -> Gathered<$n> {
+        |g: &GroupRefs<$n>| -> Gathered<$n> {
             use std::arch::x86_64::*;
             /// Groups of four lanes.
             const H: usize = $n / 4;
@@ -496,7 +502,7 @@ macro_rules! avx2_gather {
             };
             // History: x and y of slots l and l + 2 in one register, then interleaved.
             let xy = |l: usize| {
-                let (a, b) = (&xis[idx[l].2], &xis[idx[l + 2].2]);
+                let (a, b) = (g.xi[l], g.xi[l + 2]);
                 // SAFETY: the first 16 bytes of each 24-byte Vec3.
                 unsafe { _mm256_loadu2_m128d(b.as_ptr(), a.as_ptr()) }
             };
@@ -504,10 +510,10 @@ macro_rules! avx2_gather {
                 let (a, b) = (xy(4 * h), xy(4 * h + 1));
                 (_mm256_unpacklo_pd(a, b), _mm256_unpackhi_pd(a, b))
             });
-            let z = Lanes(std::array::from_fn(|l| xis[idx[l].2].z));
+            let z = Lanes(std::array::from_fn(|l| g.xi[l].z));
             (
-                avx2_side!($n, kin, idx.map(|t| t.0)),
-                avx2_side!($n, kin, idx.map(|t| t.1)),
+                avx2_side!($n, &g.owner),
+                avx2_side!($n, &g.partner),
                 V3::new(
                     join(std::array::from_fn(|h| hx[h].0)),
                     join(std::array::from_fn(|h| hx[h].1)),
@@ -650,22 +656,45 @@ fn touching_pairs_lanes<const N: usize>(
     sums: &mut [SphereSum],
     cross: &mut Vec<CrossEntry>,
     inp: &ForceInput,
-    gather: impl Fn(&[SphereKin], &[Vec3], &[(usize, usize, usize); N]) -> Gathered<N>,
+    gather: impl Fn(&GroupRefs<N>) -> Gathered<N>,
     rows: impl Fn(&Results<N>) -> Rows<N>,
 ) {
     let kin = inp.kin;
+    assert!(owner.len() == partner.len() && hi - lo <= sums.len());
     // One material pair for every contact (the common case): broadcast its parameters.
     let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
     for group in touching.chunks(N) {
         // Gather the group into lanes (`gather`: column by column, or whole rows transposed
         // with AVX2). A short group is padded with copies of its last pair, whose results are
-        // dropped.
+        // dropped. Every index is checked once here, with one branch for the group, so that
+        // the loads and stores below need none of their own.
         let mut idx = [(0usize, 0usize, 0usize); N];
+        let mut valid = true;
         for (l, slot) in idx.iter_mut().enumerate() {
             let k = group[l.min(group.len() - 1)] as usize;
-            *slot = (owner[k] as usize, partner[k] as usize, k - ps);
+            valid &= k < owner.len() && k >= ps && k - ps < xis.len();
+            if !valid {
+                break;
+            }
+            // SAFETY: k < owner.len() = partner.len(), just checked.
+            let (i, j) = unsafe { (*owner.get_unchecked(k), *partner.get_unchecked(k)) };
+            let (i, j) = (i as usize, j as usize);
+            valid &= i < kin.len() && j < kin.len() && (lo..hi).contains(&i);
+            *slot = (i, j, k - ps);
         }
-        let (a, b, xi) = gather(kin, xis, &idx);
+        assert!(
+            valid,
+            "a touching pair's index lies outside the block's arrays"
+        );
+        // SAFETY: every lane's owner and partner index `kin` and its slot `xis`, checked above.
+        let refs = unsafe {
+            GroupRefs {
+                owner: std::array::from_fn(|l| kin.get_unchecked(idx[l].0)),
+                partner: std::array::from_fn(|l| kin.get_unchecked(idx[l].1)),
+                xi: std::array::from_fn(|l| xis.get_unchecked(idx[l].2)),
+            }
+        };
+        let (a, b, xi) = gather(&refs);
         let coef = material_lanes(uniform.as_ref(), |l| {
             *inp.materials
                 .pair(inp.material[idx[l].0], inp.material[idx[l].1])
@@ -675,10 +704,14 @@ fn touching_pairs_lanes<const N: usize>(
         // cross share), the history.
         let lane_rows = rows(&out);
         for (&(i, j, k), [f, ta, tb, xn]) in idx.iter().zip(&lane_rows).take(group.len()) {
-            xis[k] = Vec3::new(xn[0], xn[1], xn[2]);
-            sums[i - lo].add_rows(f, ta);
+            // SAFETY: k < xis.len() and lo <= i < hi <= lo + sums.len(), checked above.
+            unsafe {
+                *xis.get_unchecked_mut(k) = Vec3::new(xn[0], xn[1], xn[2]);
+                sums.get_unchecked_mut(i - lo).add_rows(f, ta);
+            }
             if (lo..hi).contains(&j) {
-                sums[j - lo].sub_rows(f, tb);
+                // SAFETY: lo <= j < hi <= lo + sums.len().
+                unsafe { sums.get_unchecked_mut(j - lo).sub_rows(f, tb) };
             } else {
                 cross.push(CrossEntry {
                     sphere: j as u32,
@@ -701,7 +734,7 @@ fn wall_contacts_lanes<const N: usize>(
     lo: usize,
     bs: &mut [SphereSum],
     inp: &ForceInput,
-    side: impl Fn(&[SphereKin], [usize; N]) -> KinLanes<Lanes<N>>,
+    side: impl Fn(&[&SphereKin; N]) -> KinLanes<Lanes<N>>,
     rows: impl Fn(&Results<N>) -> Rows<N>,
 ) {
     let kin = inp.kin;
@@ -727,7 +760,7 @@ fn wall_contacts_lanes<const N: usize>(
             lanes!(l => at[l].normal.z),
         );
         let overlap = lanes!(l => at[l].overlap_m);
-        let k = side(kin, sphere);
+        let k = side(&std::array::from_fn(|l| &kin[sphere[l]]));
         let wall_vel = if walls_still {
             V3::new(Lanes::splat(0.0), Lanes::splat(0.0), Lanes::splat(0.0))
         } else {
@@ -784,7 +817,7 @@ macro_rules! walls_with_feature {
             bs: &mut [SphereSum],
             inp: &ForceInput,
         ) {
-            let side = |kin: &[SphereKin], sphere: [usize; 8]| avx2_side!(8, kin, sphere);
+            let side = |records: &[&SphereKin; 8]| avx2_side!(8, records);
             wall_contacts_lanes::<8>(t, s, lo, bs, inp, side, avx2_rows!(8))
         }
     };
@@ -824,7 +857,7 @@ fn wall_contacts_portable(
     bs: &mut [SphereSum],
     inp: &ForceInput,
 ) {
-    let side = |kin: &[SphereKin], sphere: [usize; 2]| column_side(kin, &sphere);
+    let side = |records: &[&SphereKin; 2]| column_side(records);
     wall_contacts_lanes::<2>(touch, slots, lo, bs, inp, side, column_rows)
 }
 
@@ -1057,6 +1090,15 @@ fn scan_plain_avx2(
         t
     };
     let n = own.len().min(par.len()).min(touch.len()).min(xis.len());
+    // Every sphere of the run's pairs, checked once (one pass over the indices, which
+    // vectorises), so that the loads below need no check of their own.
+    let (own, par) = (&own[..n], &par[..n]);
+    let largest = own.iter().chain(par).fold(0u32, |a, &b| a.max(b));
+    assert!(
+        n == 0 || (largest as usize) < kin.len(),
+        "a listed pair names sphere {largest} of {}",
+        kin.len()
+    );
     let mut count = 0usize;
     let mut m = 0usize;
     let step = _mm_set_epi32(3, 2, 1, 0);
@@ -1064,13 +1106,21 @@ fn scan_plain_avx2(
         if let Some(ahead) = partner.get(first + m + PREFETCH_AHEAD..first + m + PREFETCH_AHEAD + 4)
         {
             for &p in ahead {
-                prefetch(&kin[p as usize]);
+                // A prefetch never faults: the address needs no check.
+                prefetch_at(kin.as_ptr().wrapping_add(p as usize));
             }
         }
         let (o4, p4) = (&own[m..m + 4], &par[m..m + 4]);
         let sq = |l: usize| {
-            let a = load(&kin[o4[l] as usize]);
-            let b = _mm256_xor_pd(load(&kin[p4[l] as usize]), flip);
+            // SAFETY: every index of `own` and `par` is below kin.len(), checked above.
+            let (a, b) = unsafe {
+                (
+                    kin.get_unchecked(o4[l] as usize),
+                    kin.get_unchecked(p4[l] as usize),
+                )
+            };
+            let a = load(a);
+            let b = _mm256_xor_pd(load(b), flip);
             let d = _mm256_sub_pd(a, b);
             _mm256_mul_pd(d, d)
         };
@@ -1323,6 +1373,19 @@ mod tests {
         }
     }
 
+    /// A material of stiffness `kn` (ks = 0.8 kn) and friction `mu`, damped in both directions.
+    fn material(name: &str, kn: f64, mu: f64) -> Material {
+        Material {
+            name: name.into(),
+            density_kg_per_m3: 2770.0,
+            normal_stiffness_n_per_m: kn,
+            tangential_stiffness_n_per_m: 0.8 * kn,
+            friction_coefficient: mu,
+            normal_damping_ratio: 0.7,
+            tangential_damping_ratio: 0.3,
+        }
+    }
+
     /// The bits of a vector, for comparisons that must be exact.
     fn bits(v: &Vec3) -> nalgebra::Vector3<u64> {
         v.map(f64::to_bits)
@@ -1395,15 +1458,6 @@ mod tests {
         let xis0: Vec<Vec3> = (0..owner.len())
             .map(|_| Vec3::new(rng.random(), rng.random(), rng.random()) * 1e-5)
             .collect();
-        let material = |name: &str, kn: f64, mu: f64| Material {
-            name: name.into(),
-            density_kg_per_m3: 2770.0,
-            normal_stiffness_n_per_m: kn,
-            tangential_stiffness_n_per_m: 0.8 * kn,
-            friction_coefficient: mu,
-            normal_damping_ratio: 0.7,
-            tangential_damping_ratio: 0.3,
-        };
         for materials_used in [1, 2] {
             let mut materials = MaterialTable::default();
             materials.add(material("a", 1e5, 0.3)).unwrap();
@@ -1577,6 +1631,136 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// Spheres of radius 1 mm jittered along a line 1.9 mm apart, about half of them
+    /// touching their next neighbours, and random pairs among them.
+    fn scan_case(seed: u64, pairs: usize) -> (Vec<SphereKin>, Vec<u32>, Vec<u32>) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let kin: Vec<SphereKin> = (0..64)
+            .map(|i| SphereKin {
+                pos: Vec3::new(1.9e-3 * i as f64, 3e-4 * rng.random::<f64>(), 0.0),
+                radius: 1e-3 + 1e-4 * (rng.random::<f64>() - 0.5),
+                ..Default::default()
+            })
+            .collect();
+        let (mut owner, mut partner) = (Vec::new(), Vec::new());
+        for _ in 0..pairs {
+            let i = rng.random_range(0..63u32);
+            owner.push(i);
+            partner.push(i + rng.random_range(1..3u32).min(63 - i));
+        }
+        (kin, owner, partner)
+    }
+
+    /// Phase 1 four pairs at a time (AVX2) against one pair at a time: the same touching
+    /// list, flags and forgotten histories, for run lengths that leave every tail length,
+    /// starting from flags and histories that are stale for some pairs.
+    #[test]
+    fn vector_scan_matches_scalar() {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                eprintln!("no AVX2 here: only the scalar phase 1 exists to test");
+                return;
+            }
+            for len in [0, 1, 3, 4, 5, 8, 37, 256] {
+                let (kin, owner, partner) = scan_case(len as u64, len);
+                let mut hits = 0;
+                let run = |vector: bool| {
+                    let mut touch: Vec<u8> = (0..len).map(|k| (k % 3 == 0) as u8).collect();
+                    let mut xis: Vec<Vec3> = (0..len).map(|k| Vec3::repeat(k as f64)).collect();
+                    let mut touching = vec![u32::MAX; len + 4];
+                    let part = (&owner[..], &partner[..]);
+                    let state = (&mut touch[..], &mut xis[..]);
+                    let count = if vector {
+                        // SAFETY: the processor has AVX2 (checked above).
+                        unsafe { scan_plain_avx2(&kin, &partner, 0, part, state, &mut touching) }
+                    } else {
+                        scan_plain_scalar(&kin, &partner, 0, 0, part, state, &mut touching, 0)
+                    };
+                    touching.truncate(count);
+                    (touching, touch, xis)
+                };
+                let scalar = run(false);
+                hits += scalar.0.len();
+                assert_eq!(run(true), scalar, "{len} pairs");
+                if len >= 37 {
+                    assert!(hits > 0 && hits < len, "{hits} of {len} pairs touch");
+                }
+            }
+        }
+    }
+
+    /// A listed pair that names a sphere past the end of the kinematics is refused with a
+    /// panic before any load (the vector loads of phase 1 rely on that check; the scalar loop
+    /// has its own bounds checks).
+    #[test]
+    fn scan_refuses_a_sphere_past_the_end() {
+        let (kin, owner, mut partner) = scan_case(3, 9);
+        partner[6] = kin.len() as u32;
+        let refused = std::panic::catch_unwind(|| {
+            let (mut touch, mut xis) = (vec![0u8; 9], vec![Vec3::zeros(); 9]);
+            let mut touching = vec![0u32; 13];
+            let part = (&owner[..], &partner[..]);
+            scan_plain(
+                &kin,
+                &partner,
+                0,
+                part,
+                (&mut touch, &mut xis),
+                &mut touching,
+            );
+        });
+        let message = refused.expect_err("the bad pair was used");
+        if kernel() != Kernel::Portable {
+            assert_eq!(
+                message.downcast_ref::<String>().map(String::as_str),
+                Some("a listed pair names sphere 64 of 64")
+            );
+        }
+    }
+
+    /// A touching pair whose partner lies past the end of the kinematics is refused with a
+    /// panic before the gather, in every variant (their loads rely on that check).
+    #[test]
+    fn touching_pair_past_the_end_is_refused() {
+        let (kin, owner, mut partner) = scan_case(5, 12);
+        partner[10] = kin.len() as u32 + 5;
+        let mut materials = MaterialTable::default();
+        materials.add(material("a", 1e5, 0.3)).unwrap();
+        let ids = vec![0 as MaterialId; kin.len()];
+        let inp = awake_input(&kin, &ids, &materials, &[], NormalDashpot::NoTension);
+        let mut kernels = vector_kernels();
+        kernels.push(Kernel::Portable);
+        for kernel in kernels {
+            let touching: Vec<u32> = (0..12).collect();
+            let refused = std::panic::catch_unwind(|| {
+                let (mut xis, mut cross) = (vec![Vec3::zeros(); 12], Vec::new());
+                let mut sums = vec![SphereSum::default(); 64];
+                // SAFETY: `vector_kernels` lists only what the processor supports.
+                unsafe {
+                    touching_pairs_on(
+                        kernel,
+                        &touching,
+                        &owner,
+                        &partner,
+                        &mut xis,
+                        0,
+                        (0, 64),
+                        &mut sums,
+                        &mut cross,
+                        &inp,
+                    )
+                };
+            });
+            let message = refused.expect_err("the bad pair was used");
+            assert_eq!(
+                message.downcast_ref::<&str>().copied(),
+                Some("a touching pair's index lies outside the block's arrays"),
+                "{kernel:?}"
+            );
         }
     }
 }
