@@ -663,27 +663,33 @@ fn touching_pairs_lanes<const N: usize>(
     assert!(owner.len() == partner.len() && hi - lo <= sums.len());
     // One material pair for every contact (the common case): broadcast its parameters.
     let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
+    // Every pair index is checked once here (a fold over the run's indices, which
+    // vectorises), each group's spheres below with one branch for the group, so that the
+    // loads and stores after them need no checks of their own.
+    let pairs = owner.len().min(ps + xis.len());
+    let (least, most) = touching
+        .iter()
+        .fold((u32::MAX, 0u32), |(a, b), &k| (a.min(k), b.max(k)));
+    assert!(
+        touching.is_empty() || (least as usize >= ps && (most as usize) < pairs),
+        "a touching pair's index lies outside the block's arrays"
+    );
     for group in touching.chunks(N) {
         // Gather the group into lanes (`gather`: column by column, or whole rows transposed
         // with AVX2). A short group is padded with copies of its last pair, whose results are
-        // dropped. Every index is checked once here, with one branch for the group, so that
-        // the loads and stores below need none of their own.
+        // dropped.
         let mut idx = [(0usize, 0usize, 0usize); N];
-        let mut valid = true;
+        let mut outside = false;
         for (l, slot) in idx.iter_mut().enumerate() {
             let k = group[l.min(group.len() - 1)] as usize;
-            valid &= k < owner.len() && k >= ps && k - ps < xis.len();
-            if !valid {
-                break;
-            }
-            // SAFETY: k < owner.len() = partner.len(), just checked.
+            // SAFETY: ps <= k < owner.len() = partner.len(), checked above.
             let (i, j) = unsafe { (*owner.get_unchecked(k), *partner.get_unchecked(k)) };
             let (i, j) = (i as usize, j as usize);
-            valid &= i < kin.len() && j < kin.len() && (lo..hi).contains(&i);
+            outside |= (i >= kin.len()) | (j >= kin.len()) | (i.wrapping_sub(lo) >= hi - lo);
             *slot = (i, j, k - ps);
         }
         assert!(
-            valid,
+            !outside,
             "a touching pair's index lies outside the block's arrays"
         );
         // SAFETY: every lane's owner and partner index `kin` and its slot `xis`, checked above.
@@ -1722,45 +1728,50 @@ mod tests {
         }
     }
 
-    /// A touching pair whose partner lies past the end of the kinematics is refused with a
-    /// panic before the gather, in every variant (their loads rely on that check).
+    /// A touching pair whose partner lies past the end of the kinematics, or one whose
+    /// history slot lies past the histories, is refused with a panic before the gather, in
+    /// every variant (their loads and stores rely on those checks).
     #[test]
     fn touching_pair_past_the_end_is_refused() {
-        let (kin, owner, mut partner) = scan_case(5, 12);
-        partner[10] = kin.len() as u32 + 5;
+        let (kin, owner, partner) = scan_case(5, 12);
+        let mut far_partner = partner.clone();
+        far_partner[10] = kin.len() as u32 + 5;
         let mut materials = MaterialTable::default();
         materials.add(material("a", 1e5, 0.3)).unwrap();
         let ids = vec![0 as MaterialId; kin.len()];
         let inp = awake_input(&kin, &ids, &materials, &[], NormalDashpot::NoTension);
         let mut kernels = vector_kernels();
         kernels.push(Kernel::Portable);
+        let cases = [("partner", &far_partner, 12), ("history", &partner, 11)];
+        let touching: Vec<u32> = (0..12).collect();
         for kernel in kernels {
-            let touching: Vec<u32> = (0..12).collect();
-            let refused = std::panic::catch_unwind(|| {
-                let (mut xis, mut cross) = (vec![Vec3::zeros(); 12], Vec::new());
-                let mut sums = vec![SphereSum::default(); 64];
-                // SAFETY: `vector_kernels` lists only what the processor supports.
-                unsafe {
-                    touching_pairs_on(
-                        kernel,
-                        &touching,
-                        &owner,
-                        &partner,
-                        &mut xis,
-                        0,
-                        (0, 64),
-                        &mut sums,
-                        &mut cross,
-                        &inp,
-                    )
-                };
-            });
-            let message = refused.expect_err("the bad pair was used");
-            assert_eq!(
-                message.downcast_ref::<&str>().copied(),
-                Some("a touching pair's index lies outside the block's arrays"),
-                "{kernel:?}"
-            );
+            for &(what, partner, histories) in &cases {
+                let refused = std::panic::catch_unwind(|| {
+                    let (mut xis, mut cross) = (vec![Vec3::zeros(); histories], Vec::new());
+                    let mut sums = vec![SphereSum::default(); 64];
+                    // SAFETY: `vector_kernels` lists only what the processor supports.
+                    unsafe {
+                        touching_pairs_on(
+                            kernel,
+                            &touching,
+                            &owner,
+                            partner,
+                            &mut xis,
+                            0,
+                            (0, 64),
+                            &mut sums,
+                            &mut cross,
+                            &inp,
+                        )
+                    };
+                });
+                let message = refused.expect_err("the bad pair was used");
+                assert_eq!(
+                    message.downcast_ref::<&str>().copied(),
+                    Some("a touching pair's index lies outside the block's arrays"),
+                    "{kernel:?}, bad {what}"
+                );
+            }
         }
     }
 }
