@@ -1673,7 +1673,6 @@ mod tests {
             }
             for len in [0, 1, 3, 4, 5, 8, 37, 256] {
                 let (kin, owner, partner) = scan_case(len as u64, len);
-                let mut hits = 0;
                 let run = |vector: bool| {
                     let mut touch: Vec<u8> = (0..len).map(|k| (k % 3 == 0) as u8).collect();
                     let mut xis: Vec<Vec3> = (0..len).map(|k| Vec3::repeat(k as f64)).collect();
@@ -1690,7 +1689,7 @@ mod tests {
                     (touching, touch, xis)
                 };
                 let scalar = run(false);
-                hits += scalar.0.len();
+                let hits = scalar.0.len();
                 assert_eq!(run(true), scalar, "{len} pairs");
                 if len >= 37 {
                     assert!(hits > 0 && hits < len, "{hits} of {len} pairs touch");
