@@ -810,10 +810,10 @@ fn wall_contacts_lanes<const N: usize>(
     }
 }
 
-/// [`wall_contacts_lanes`] compiled for an instruction set: 8 lanes, rows gathered and results
-/// transposed with AVX2 (as phase 2).
+/// [`wall_contacts_lanes`] compiled for an instruction set with `$n` lanes, rows gathered and
+/// results transposed with AVX2 (as phase 2; the same lane counts as phase 2's variants).
 macro_rules! walls_with_feature {
-    ($name:ident, $feat:literal) => {
+    ($name:ident, $feat:literal, $n:literal) => {
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = $feat)]
         unsafe fn $name(
@@ -823,13 +823,13 @@ macro_rules! walls_with_feature {
             bs: &mut [SphereSum],
             inp: &ForceInput,
         ) {
-            let side = |records: &[&SphereKin; 8]| avx2_side!(8, records);
-            wall_contacts_lanes::<8>(t, s, lo, bs, inp, side, avx2_rows!(8))
+            let side = |records: &[&SphereKin; $n]| avx2_side!($n, records);
+            wall_contacts_lanes::<$n>(t, s, lo, bs, inp, side, avx2_rows!($n))
         }
     };
 }
-walls_with_feature!(wall_contacts_avx512, "avx512f");
-walls_with_feature!(wall_contacts_avx2, "avx2");
+walls_with_feature!(wall_contacts_avx512, "avx512f,avx512vl", 4);
+walls_with_feature!(wall_contacts_avx2, "avx2", 8);
 
 /// [`wall_contacts_lanes`] compiled for `kernel` (as [`touching_pairs_on`]); the results are
 /// the same whichever runs.
@@ -845,7 +845,7 @@ unsafe fn wall_contacts_on(
     inp: &ForceInput,
 ) {
     match kernel {
-        // SAFETY: the caller's promise: the processor supports AVX-512F.
+        // SAFETY: the caller's promise: the processor supports AVX-512F and AVX-512VL.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 => unsafe { wall_contacts_avx512(touch, slots, lo, bs, inp) },
         // SAFETY: the caller's promise: the processor supports AVX2.
@@ -890,13 +890,18 @@ macro_rules! lanes_with_feature {
         }
     };
 }
-lanes_with_feature!(touching_pairs_avx512, "avx512f", 8);
+lanes_with_feature!(touching_pairs_avx512, "avx512f,avx512vl", 4);
 lanes_with_feature!(touching_pairs_avx2, "avx2", 8);
 
-/// Phase 2 compiled for `kernel` ([`kernel`] picks the widest vectors the processor has): 8
-/// lanes with AVX-512, 8 with AVX2 (two registers per value: two groups' chains of square roots
-/// and divisions overlap; 3 % faster than 4 lanes on an AMD EPYC), else 2. The results are the
-/// same whichever runs: the lane arithmetic is identical.
+/// Phase 2 compiled for `kernel` ([`kernel`] picks the best variant the processor has): with
+/// AVX-512 4 lanes, one 256-bit register per value, drawn from AVX-512VL's 32 registers
+/// instead of AVX2's 16, so the law spills less (on an AMD EPYC with AVX-512, one process
+/// alternating the variants in chunks of steps, medians of 80 to 300 chunk pairs: 1.04 at
+/// 10 000 × 1, 1.03 at 10 000 × 2, 1.08 at 50 000 × 1 and 1.05 at 50 000 × 2 against 8 lanes
+/// in 512-bit registers, which that processor runs as two 256-bit halves); with AVX2 8 lanes
+/// (two registers per value: two groups' chains of square roots and divisions overlap; 3 %
+/// faster than 4 lanes on an AMD EPYC), else 2. The results are the same whichever runs: the
+/// lane arithmetic is identical.
 ///
 /// # Safety
 /// The processor must support `kernel`'s instruction set.
@@ -914,7 +919,7 @@ unsafe fn touching_pairs_on(
     inp: &ForceInput,
 ) {
     match kernel {
-        // SAFETY: the caller's promise: the processor supports AVX-512F.
+        // SAFETY: the caller's promise: the processor supports AVX-512F and AVX-512VL.
         #[cfg(target_arch = "x86_64")]
         Kernel::Avx512 => unsafe {
             touching_pairs_avx512(touching, owner, partner, xis, ps, block, bs, cross, inp)
@@ -950,15 +955,17 @@ enum Kernel {
     Portable,
 }
 
-/// The widest variant the processor runs, chosen once (it is asked for every run of pairs, and
-/// reading the environment takes a lock). `LUNAR_DUST_NO_AVX512` set in the environment skips
-/// the AVX-512 one, to compare the two on one machine; the results are the same bit for bit.
+/// The variant to run on this processor, chosen once (it is asked for every run of pairs, and
+/// reading the environment takes a lock): AVX-512 (F and VL) where present, else AVX2, else
+/// portable. `LUNAR_DUST_NO_AVX512` set in the environment skips the AVX-512 one, to compare
+/// the two on one machine; the results are the same bit for bit.
 fn kernel() -> Kernel {
     static CHOICE: std::sync::OnceLock<Kernel> = std::sync::OnceLock::new();
     *CHOICE.get_or_init(|| {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
                 && std::env::var_os("LUNAR_DUST_NO_AVX512").is_none()
             {
                 return Kernel::Avx512;
@@ -1410,7 +1417,9 @@ mod tests {
         let mut kernels = Vec::new();
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f") {
+            if std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+            {
                 kernels.push(Kernel::Avx512);
             }
             if std::arch::is_x86_feature_detected!("avx2") {
