@@ -54,6 +54,8 @@ pub struct BenchRow {
     /// steps (Linux "steal", all CPUs), percent; None where unknown. A run with steal was
     /// disturbed: its threads lost time they never saw.
     pub steal_pct: Option<f64>,
+    /// The contact law's variant that ran ([`crate::dem::forces::law_variant`]).
+    pub law_variant: &'static str,
 }
 
 /// CPU time counters of the whole machine from `/proc/stat`'s first line, in clock ticks:
@@ -195,6 +197,7 @@ pub fn run_case(n: usize, threads: usize, warm: u64, steps: u64) -> DemResult<Be
         dt_s: w.dt_s(),
         stage_fractions: [f(c.integrate), f(c.neighbor), f(c.contacts), f(c.gather)],
         steal_pct: steal,
+        law_variant: crate::dem::forces::law_variant(),
     })
 }
 
@@ -343,6 +346,12 @@ pub fn table(rows: &[BenchRow]) -> String {
             steal_cell(r.steal_pct)
         );
     }
+    if let Some(r) = rows.first() {
+        s += &format!(
+            "contact law: {} (every variant gives the same results)\n",
+            r.law_variant
+        );
+    }
     s
 }
 
@@ -372,6 +381,36 @@ mod tests {
         assert_eq!(steal_pct(Some((10, 1000)), Some((10, 1000))), None);
         assert_eq!(steal_pct(Some((10, 1000)), Some((5, 1200))), None);
         assert_eq!(steal_pct(None, Some((5, 1200))), None);
+    }
+
+    /// A case's JSON object carries the keys the benchmark promises (`n`, `threads`, `steps`,
+    /// `wall_s`, `sphere_steps_per_s`, `contacts_per_sphere`), consistent with each other,
+    /// and names the contact law's variant that ran; the table names it too.
+    #[test]
+    fn bench_row_json_has_the_promised_keys() {
+        let r = run_case(2000, 1, 2, 10).unwrap();
+        let v = serde_json::to_value(&r).unwrap();
+        assert_eq!(v["n"], 2000);
+        assert_eq!(v["threads"], 1);
+        assert_eq!(v["steps"], 10);
+        let (wall_s, rate) = (
+            v["wall_s"].as_f64().unwrap(),
+            v["sphere_steps_per_s"].as_f64().unwrap(),
+        );
+        assert!(
+            wall_s > 0.0 && (rate * wall_s / 20_000.0 - 1.0).abs() < 1e-9,
+            "{v}"
+        );
+        assert!(v["contacts_per_sphere"].as_f64().unwrap() >= 0.0, "{v}");
+        assert_eq!(v["law_variant"], crate::dem::forces::law_variant());
+        let t = table(&[r]);
+        assert!(
+            t.contains(&format!(
+                "contact law: {}",
+                crate::dem::forces::law_variant()
+            )),
+            "{t}"
+        );
     }
 
     /// The scaling case accounts for its time: on one thread the blocks' busy time lies

@@ -978,6 +978,19 @@ fn kernel() -> Kernel {
     })
 }
 
+/// The variant of the contact law that runs on this processor, for reports: instruction set
+/// and lanes per group (`avx512vl-4`, `avx2-8` or `portable-2`). The results are the same
+/// whichever runs; the speed is not.
+pub fn law_variant() -> &'static str {
+    match kernel() {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => "avx512vl-4",
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 => "avx2-8",
+        Kernel::Portable => "portable-2",
+    }
+}
+
 /// Phase 1 when nobody sleeps and nothing is counted: which of the run's pairs (`own`, `par`:
 /// pairs `first..`) touch, their indices written to `touching`; returns how many. A pair
 /// whose state changed updates `touch`, and one that came apart forgets its history (`xis`).
@@ -1409,6 +1422,26 @@ mod tests {
         sums.iter()
             .map(|s| (bits(&s.force()), bits(&s.torque())))
             .collect()
+    }
+
+    /// The variant chosen is the best the processor has: AVX-512 where it has AVX-512F and VL
+    /// (unless `LUNAR_DUST_NO_AVX512` is set), else AVX2, else portable; and reports name it.
+    #[test]
+    fn law_variant_is_the_best_the_processor_has() {
+        #[allow(unused_mut)]
+        let mut expected = "portable-2";
+        #[cfg(target_arch = "x86_64")]
+        {
+            let avx512 = std::arch::is_x86_feature_detected!("avx512f")
+                && std::arch::is_x86_feature_detected!("avx512vl")
+                && std::env::var_os("LUNAR_DUST_NO_AVX512").is_none();
+            if avx512 {
+                expected = "avx512vl-4";
+            } else if std::arch::is_x86_feature_detected!("avx2") {
+                expected = "avx2-8";
+            }
+        }
+        assert_eq!(law_variant(), expected);
     }
 
     /// The vector variants this processor runs: each is tested against the portable one.
