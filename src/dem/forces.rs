@@ -964,10 +964,7 @@ fn kernel() -> Kernel {
     *CHOICE.get_or_init(|| {
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-                && std::env::var_os("LUNAR_DUST_NO_AVX512").is_none()
-            {
+            if has_avx512_variant() && std::env::var_os("LUNAR_DUST_NO_AVX512").is_none() {
                 return Kernel::Avx512;
             }
             if std::arch::is_x86_feature_detected!("avx2") {
@@ -976,6 +973,13 @@ fn kernel() -> Kernel {
         }
         Kernel::Portable
     })
+}
+
+/// Whether the processor runs the AVX-512 variant (it is compiled for AVX-512F and VL).
+#[cfg(target_arch = "x86_64")]
+fn has_avx512_variant() -> bool {
+    std::arch::is_x86_feature_detected!("avx512f")
+        && std::arch::is_x86_feature_detected!("avx512vl")
 }
 
 /// The variant of the contact law that runs on this processor, for reports: instruction set
@@ -1450,9 +1454,7 @@ mod tests {
         let mut kernels = Vec::new();
         #[cfg(target_arch = "x86_64")]
         {
-            if std::arch::is_x86_feature_detected!("avx512f")
-                && std::arch::is_x86_feature_detected!("avx512vl")
-            {
+            if has_avx512_variant() {
                 kernels.push(Kernel::Avx512);
             }
             if std::arch::is_x86_feature_detected!("avx2") {
