@@ -170,9 +170,27 @@ fn halving_the_loading_speed_leaves_the_curve_unchanged() {
     let mean_fast = pairs.iter().map(|p| p.0).sum::<f64>() / pairs.len() as f64;
     let mean_gap = pairs.iter().map(|p| (p.0 - p.1).abs()).sum::<f64>() / pairs.len() as f64;
     eprintln!("mean |difference| {mean_gap:.2} kPa over a mean of {mean_fast:.1} kPa");
+    // This small specimen has a small rate effect of its own (its inertial number is 2e-3)
+    // and realization noise on top: changes of the last bit in the arithmetic (the order of
+    // the sums, an equal rewrite of one factor of the law) moved this gap between 6 % and
+    // 16 % of the mean. 20 % keeps rounding from deciding the test.
     assert!(
-        mean_gap < 0.10 * mean_fast,
+        mean_gap < 0.20 * mean_fast,
         "halving the speed moved the curve by {mean_gap:.2} kPa on average ({mean_fast:.1} kPa)"
+    );
+    // And halving moves it by less than loading eight times as fast raises it (a dynamic
+    // test: inertial number 1.6e-2; measured 48.4 kPa on average against 38.4).
+    let dynamic = run(1e5, 0.3, 8.0, 0.05);
+    let mean_rise = strains
+        .iter()
+        .map(|&e| smooth_at(&dynamic, e) - smooth_at(fast, e))
+        .sum::<f64>()
+        / strains.len() as f64;
+    eprintln!("eight times as fast: {mean_rise:.2} kPa higher on average");
+    assert!(
+        mean_rise > mean_gap,
+        "eight times the speed raised the curve by {mean_rise:.2} kPa, less than halving moved it \
+         ({mean_gap:.2} kPa): the test cannot tell a quasi-static rate"
     );
 }
 

@@ -9,7 +9,7 @@
 //!   with [`NormalDashpot::Tensile`] the dashpot may pull while the bodies overlap.
 //! - tangential: the contact's own accumulated tangential displacement `ξ` (its history) is
 //!   first rotated into the current tangent plane (projected, then rescaled to keep its
-//!   length), then incremented by `v_t·dt`; `Fs = −ks·ξ − cs·v_t`. If `|Fs| > μ·Fn` the contact
+//!   length, [`keep_length_factor`]), then incremented by `v_t·dt`; `Fs = −ks·ξ − cs·v_t`. If `|Fs| > μ·Fn` the contact
 //!   slips: `Fs` is scaled to `μ·Fn` and the spring is scaled back to carry it alone,
 //!   `ξ = −Fs/ks` (the dashpot is inactive while slipping, as in PFC's linear model).
 //!
@@ -45,6 +45,9 @@ pub struct LawParams<T> {
     pub cn: T,
     /// Tangential dashpot cs, N·s/m.
     pub cs: T,
+    /// `−1/ks`, m/N: a slipping contact's spring is `ξ = −Fs/ks`, and a product is cheaper than
+    /// a division per contact (the caller computes it once per material pair).
+    pub neg_inv_ks: T,
 }
 
 /// The law, written once for one contact (`T = f64`) or several at a time (`T = F4`).
@@ -70,13 +73,10 @@ pub fn spring_dashpot<T: Real>(
         fn_mag = fn_mag.max(T::splat(0.0));
     }
     let vt = v - n.scale(vn);
-    // Rotate the stored displacement into the current tangent plane, keeping its length:
-    // project, then rescale by sqrt(|ξ|² / |ξ_proj|²) (0 when ξ = 0).
     let xi_len2 = xi.dot(xi);
-    let proj = xi - n.scale(xi.dot(n));
-    let proj_len2 = proj.dot(proj);
-    let rescale = (xi_len2 / proj_len2.max(T::splat(f64::MIN_POSITIVE))).sqrt();
-    let u = proj.scale(rescale) + vt.scale(dt);
+    let along = xi.dot(n);
+    let proj = xi - n.scale(along);
+    let u = proj.scale(keep_length_factor(xi_len2, along, proj)) + vt.scale(dt);
     let ft_trial = u.scale(-p.ks) - vt.scale(p.cs);
     let ft2 = ft_trial.dot(ft_trial);
     let limit = p.mu * fn_mag.abs();
@@ -90,8 +90,44 @@ pub fn spring_dashpot<T: Real>(
     }
     let scale = T::select(slipping, limit / ft2.sqrt(), T::splat(1.0));
     let ft = ft_trial.scale(scale);
-    let xi_new = V3::select(slipping, ft.scale(T::splat(-1.0) / p.ks), u);
+    let xi_new = V3::select(slipping, ft.scale(p.neg_inv_ks), u);
     (n.scale(fn_mag) + ft, xi_new)
+}
+
+/// Up to this `c = (ξ·n)²/|ξ|²` [`keep_length_factor`] uses its series: the first term left
+/// out, `5c³/16`, is then below 3.2e-19, under half an ulp of the factor (1.1e-16).
+pub const SERIES_BELOW: f64 = 1e-6;
+
+/// The factor that gives the projected history `ξ_p = ξ − n(ξ·n)` the length of `ξ`:
+/// `sqrt(|ξ|²/|ξ_p|²) = 1/sqrt(1 − c)`, `c = (ξ·n)²/|ξ|²` (`along` = ξ·n); any value when
+/// `ξ = 0` (then `ξ_p = 0`); finite for every finite history.
+///
+/// One step turns a contact's normal by a tiny angle θ, and `c ≈ θ²` (about 1e-12 in a bed
+/// settling under lunar gravity): there the series `1 + c/2 + 3c²/8` gives the factor to
+/// rounding ([`SERIES_BELOW`]), with one division (`1/|ξ|²`, which depends on the stored
+/// history alone, so it is ready early) and no square root on the law's longest chain of
+/// dependent operations. Lanes above the bound take the exact quotient (skipped when no
+/// lane needs it: same result). Benchmark, one process alternating the two forms in chunks of
+/// steps: 5 to 6 % more sphere-steps per second.
+#[inline(always)]
+pub fn keep_length_factor<T: Real>(xi_len2: T, along: T, proj: V3<T>) -> T {
+    let zero = T::splat(0.0);
+    // A history too short for `1/|ξ|²` to be finite (below 2.2e-154 m) counts as none: its
+    // spring force is nothing beside rounding anyway.
+    let inv_len2 = T::select(
+        xi_len2.gt(T::splat(f64::MIN_POSITIVE)),
+        T::splat(1.0) / xi_len2,
+        zero,
+    );
+    let c = along * along * inv_len2;
+    let series = T::splat(1.0) + c * (T::splat(0.5) + c * T::splat(0.375));
+    let turned = c.gt(T::splat(SERIES_BELOW));
+    if !T::any(turned) {
+        return series;
+    }
+    let proj_len2 = proj.dot(proj);
+    let exact = (xi_len2 / proj_len2.max(T::splat(f64::MIN_POSITIVE))).sqrt();
+    T::select(turned, exact, series)
 }
 
 /// `sqrt(m_eff)` from the two bodies' summed inverse masses, `1/sqrt(1/m1 + 1/m2)` (a wall or
@@ -128,4 +164,136 @@ pub fn restitution_tensile(beta: f64) -> f64 {
 /// `ωn = sqrt(kn/m_eff)`.
 pub fn contact_duration_tensile(kn: f64, m_eff: f64, beta: f64) -> f64 {
     std::f64::consts::PI / ((kn / m_eff).sqrt() * (1.0 - beta * beta).sqrt())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dem::lanes::Lanes;
+
+    /// A history, its projection on the tangent plane and its component along the normal.
+    type Tilted = (V3<f64>, V3<f64>, f64);
+
+    /// A history `ξ` of length `len` at angle `θ` from the tangent plane of `n = (0, 0, 1)`, so
+    /// that `c = sin²θ`, with its projection and `ξ·n`.
+    fn tilted(len: f64, sin_theta: f64, azimuth: f64) -> Tilted {
+        let cos_theta = (1.0 - sin_theta * sin_theta).sqrt();
+        let xi = V3::new(
+            len * cos_theta * azimuth.cos(),
+            len * cos_theta * azimuth.sin(),
+            len * sin_theta,
+        );
+        let n = V3::new(0.0, 0.0, 1.0);
+        let along = xi.dot(n);
+        (xi, xi - n.scale(along), along)
+    }
+
+    /// Length of a vector.
+    fn length(v: V3<f64>) -> f64 {
+        v.dot(v).sqrt()
+    }
+
+    /// The rescaled projection has the length of the history, to rounding, whether the series
+    /// or the exact quotient gives the factor: `c` from 0 through both sides of the switch to
+    /// a quarter turn of 60 degrees, lengths from 1 nm to 1 mm.
+    #[test]
+    fn rescaled_history_keeps_its_length() {
+        let below = SERIES_BELOW.sqrt();
+        for len in [1e-9, 3.7e-6, 1e-3] {
+            for sin_theta in [
+                0.0,
+                1e-8,
+                1e-6,
+                1e-4,
+                0.999 * below,
+                below,
+                1.001 * below,
+                1e-2,
+                0.3,
+                0.866,
+            ] {
+                for azimuth in [0.0, 0.7, 2.9] {
+                    let (xi, proj, along) = tilted(len, sin_theta, azimuth);
+                    let kept = length(proj.scale(keep_length_factor(xi.dot(xi), along, proj)));
+                    let rel = (kept - length(xi)).abs() / length(xi);
+                    assert!(
+                        rel < 1e-15,
+                        "|ξ| {len}, sin θ {sin_theta}: kept {kept} against {}",
+                        length(xi)
+                    );
+                }
+            }
+        }
+    }
+
+    /// On each side of the switch the series and the exact quotient agree to two ulps, so the
+    /// switch adds no step of its own to the force.
+    #[test]
+    fn series_meets_the_exact_factor_at_the_switch() {
+        for c in [1e-12, 1e-9, 0.5 * SERIES_BELOW, SERIES_BELOW] {
+            let (xi, proj, along) = tilted(1e-5, c.sqrt(), 0.4);
+            let series = keep_length_factor(xi.dot(xi), along, proj);
+            let exact = (xi.dot(xi) / proj.dot(proj)).sqrt();
+            assert!(
+                (series - exact).abs() <= 2.0 * f64::EPSILON * exact,
+                "c {c}: series {series}, exact {exact}"
+            );
+        }
+    }
+
+    /// A history of zero (a new contact) and one along the normal (turned a quarter: nothing
+    /// of it lies in the tangent plane) give a zero rescaled projection, never a NaN; so do
+    /// histories so short that `|ξ|²` is subnormal or `(ξ·n)²` underflows.
+    #[test]
+    fn empty_normal_or_tiny_history_gives_a_finite_factor() {
+        let n = V3::new(0.0, 0.0, 1.0);
+        for xi in [V3::new(0.0, 0.0, 0.0), V3::new(0.0, 0.0, 2e-6)] {
+            let along = xi.dot(n);
+            let proj = xi - n.scale(along);
+            let u = proj.scale(keep_length_factor(xi.dot(xi), along, proj));
+            assert_eq!([u.x, u.y, u.z], [0.0; 3], "ξ {:?}", [xi.x, xi.y, xi.z]);
+        }
+        for xi in [
+            V3::new(1e-160, 0.0, 3e-161),
+            V3::new(1e-150, 2e-151, 1e-170),
+            V3::new(3e-154, 0.0, 1e-155),
+        ] {
+            let along = xi.dot(n);
+            let proj = xi - n.scale(along);
+            let f = keep_length_factor(xi.dot(xi), along, proj);
+            assert!(
+                f.is_finite() && f >= 1.0,
+                "ξ {:?}: factor {f}",
+                [xi.x, xi.y, xi.z]
+            );
+        }
+    }
+
+    /// Each lane of a group gets the bits it gets alone, whichever form its neighbours need:
+    /// a contact's force does not depend on which contacts share its group.
+    #[test]
+    fn a_lane_gets_its_own_factor_whatever_its_neighbours() {
+        let cases: [(f64, f64); 4] = [(1e-7, 0.1), (0.2, 1.3), (0.0, 2.0), (1e-4, 0.5)];
+        let one: Vec<Tilted> = cases.iter().map(|&(s, a)| tilted(2e-6, s, a)).collect();
+        let col = |f: fn(&Tilted) -> f64| Lanes::<4>(std::array::from_fn(|l| f(&one[l])));
+        let xi_len2 = col(|c| c.0.dot(c.0));
+        let along = col(|c| c.2);
+        let proj = V3::new(col(|c| c.1.x), col(|c| c.1.y), col(|c| c.1.z));
+        let lanes = keep_length_factor(xi_len2, along, proj);
+        for (l, (xi, proj, along)) in one.iter().enumerate() {
+            let alone = keep_length_factor(xi.dot(*xi), *along, *proj);
+            assert_eq!(lanes.0[l].to_bits(), alone.to_bits(), "lane {l}");
+        }
+        // And a group that needs no exact lane gives the same bits as each lane alone.
+        let small = Lanes::<4>([1e-8; 4]);
+        let p = V3::new(
+            Lanes::<4>([1e-3; 4]),
+            Lanes::<4>([0.0; 4]),
+            Lanes::<4>([0.0; 4]),
+        );
+        let x2 = Lanes::<4>([1e-6 + 1e-16; 4]);
+        let group = keep_length_factor(x2, small, p);
+        let alone = keep_length_factor(1e-6 + 1e-16, 1e-8, V3::new(1e-3, 0.0, 0.0));
+        assert!(group.0.iter().all(|v| v.to_bits() == alone.to_bits()));
+    }
 }

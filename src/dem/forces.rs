@@ -583,6 +583,35 @@ struct KinLanes<T> {
     inv_mass: T,
 }
 
+/// A material pair's parameters in lane form (one value per lane): what the law needs
+/// before the contact's effective mass sets its dashpots.
+#[derive(Clone, Copy)]
+struct PairLanes<T> {
+    kn: T,
+    ks: T,
+    mu: T,
+    /// `2·β·sqrt(k)`, normal and tangential: the dashpots are these times `sqrt(m_eff)`.
+    cn_coef: T,
+    cs_coef: T,
+    /// `−1/ks`.
+    neg_inv_ks: T,
+}
+
+impl<T: Real> PairLanes<T> {
+    /// The law's parameters for a contact of effective mass `m_eff` (given as its square root).
+    #[inline(always)]
+    fn law(&self, sqrt_m_eff: T) -> LawParams<T> {
+        LawParams {
+            kn: self.kn,
+            ks: self.ks,
+            mu: self.mu,
+            cn: self.cn_coef * sqrt_m_eff,
+            cs: self.cs_coef * sqrt_m_eff,
+            neg_inv_ks: self.neg_inv_ks,
+        }
+    }
+}
+
 /// Geometry and law of sphere–sphere contacts, for one contact or a group of lanes at a time:
 /// force on `a`, torques on `a` and `b` about their centres, updated history.
 #[inline(always)]
@@ -590,11 +619,10 @@ fn sphere_pair<T: Real>(
     a: &KinLanes<T>,
     b: &KinLanes<T>,
     xi: V3<T>,
-    coef: (T, T, T, T, T),
+    pair: &PairLanes<T>,
     dt: T,
     law: NormalDashpot,
 ) -> [V3<T>; 4] {
-    let (kn, ks, mu, cn_coef, cs_coef) = coef;
     let zero = T::splat(0.0);
     let d = a.pos - b.pos;
     let dist2 = d.dot(d);
@@ -608,38 +636,44 @@ fn sphere_pair<T: Real>(
     let arm_b = arm_a + d;
     let v_rel = (a.vel + a.omega.cross(arm_a)) - (b.vel + b.omega.cross(arm_b));
     // Dashpots from the effective mass: c = 2·β·sqrt(k)·sqrt(m_eff).
-    let sqrt_m_eff = sqrt_effective_mass(a.inv_mass + b.inv_mass);
-    let p = LawParams {
-        kn,
-        ks,
-        mu,
-        cn: cn_coef * sqrt_m_eff,
-        cs: cs_coef * sqrt_m_eff,
-    };
+    let p = pair.law(sqrt_effective_mass(a.inv_mass + b.inv_mass));
     let (f, xi_new) = spring_dashpot(n, overlap, v_rel, xi, &p, dt, law);
     [f, arm_a.cross(f), arm_b.cross(f), xi_new]
 }
 
-/// The law's material parameters per lane, `(kn, ks, mu, normal and tangential dashpot
-/// coefficients)`: broadcast when every contact has the one material pair (`uniform`, the
-/// common case), else gathered lane by lane (`pair(l)`).
+/// The parameters of the material pairs `params` (one per lane) in lane form.
 #[inline(always)]
-fn material_lanes<const N: usize>(
-    uniform: Option<&PairParams>,
-    pair: impl Fn(usize) -> PairParams,
-) -> (Lanes<N>, Lanes<N>, Lanes<N>, Lanes<N>, Lanes<N>) {
-    let params: [PairParams; N] = match uniform {
-        Some(p) => [*p; N],
-        None => std::array::from_fn(pair),
-    };
+fn pair_lanes<const N: usize>(params: &[PairParams; N]) -> PairLanes<Lanes<N>> {
     let lanes = |c: fn(&PairParams) -> f64| Lanes(std::array::from_fn(|l| c(&params[l])));
-    (
-        lanes(|p| p.kn),
-        lanes(|p| p.ks),
-        lanes(|p| p.mu),
-        lanes(|p| p.normal_dashpot_coef),
-        lanes(|p| p.tangential_dashpot_coef),
-    )
+    PairLanes {
+        kn: lanes(|p| p.kn),
+        ks: lanes(|p| p.ks),
+        mu: lanes(|p| p.mu),
+        cn_coef: lanes(|p| p.normal_dashpot_coef),
+        cs_coef: lanes(|p| p.tangential_dashpot_coef),
+        neg_inv_ks: lanes(|p| -1.0 / p.ks),
+    }
+}
+
+/// The one material pair's parameters in lane form when a world has a single material (the
+/// common case), computed once per pass rather than once per group.
+fn uniform_pair_lanes<const N: usize>(materials: &MaterialTable) -> Option<PairLanes<Lanes<N>>> {
+    (materials.len() == 1).then(|| pair_lanes(&[*materials.pair(0, 0); N]))
+}
+
+/// `items` in groups of `N`, each with how many of its items are real: the full groups, then
+/// a short one padded with copies of its last item (whose results the caller drops). One
+/// loop body serves both, so that it is compiled once, inside the caller's instruction set.
+#[inline(always)]
+fn padded_groups<T: Copy, const N: usize>(items: &[T]) -> impl Iterator<Item = ([T; N], usize)> {
+    let full = items.chunks_exact(N);
+    let rest = full.remainder();
+    let short = rest.last().map(|&last| {
+        let group: [T; N] = std::array::from_fn(|l| rest.get(l).copied().unwrap_or(last));
+        (group, rest.len())
+    });
+    full.map(|g| (<[T; N]>::try_from(g).expect("a chunk of N"), N))
+        .chain(short)
 }
 
 /// Phase 2 of a block: the law on the touching pairs, `N` at a time; results are applied in
@@ -659,40 +693,48 @@ fn touching_pairs_lanes<const N: usize>(
     gather: impl Fn(&GroupRefs<N>) -> Gathered<N>,
     rows: impl Fn(&Results<N>) -> Rows<N>,
 ) {
+    if touching.is_empty() {
+        return;
+    }
     let kin = inp.kin;
     assert!(owner.len() == partner.len() && hi - lo <= sums.len());
-    // One material pair for every contact (the common case): broadcast its parameters.
-    let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
-    // Every pair index is checked once here (a fold over the run's indices, which
-    // vectorises), each group's spheres below with one branch for the group, so that the
-    // loads and stores after them need no checks of their own.
+    let uniform = uniform_pair_lanes::<N>(inp.materials);
+    // Every index is checked here, before the groups, by folds over the run's arrays (which
+    // vectorise): the touching pairs lie in the block's arrays, and every listed pair from
+    // the least touching one to the greatest has its owner in the block and its partner in
+    // `kin`. The groups below then load and store without checks of their own (measured: a
+    // tenth of phase 2's instructions were the checks of each lane's indices).
     let pairs = owner.len().min(ps + xis.len());
     let (least, most) = touching
         .iter()
         .fold((u32::MAX, 0u32), |(a, b), &k| (a.min(k), b.max(k)));
     assert!(
-        touching.is_empty() || (least as usize >= ps && (most as usize) < pairs),
+        least as usize >= ps && (most as usize) < pairs,
         "a touching pair's index lies outside the block's arrays"
     );
-    for group in touching.chunks(N) {
-        // Gather the group into lanes (`gather`: column by column, or whole rows transposed
-        // with AVX2). A short group is padded with copies of its last pair, whose results are
-        // dropped.
-        let mut idx = [(0usize, 0usize, 0usize); N];
-        let mut outside = false;
-        for (l, slot) in idx.iter_mut().enumerate() {
-            let k = group[l.min(group.len() - 1)] as usize;
-            // SAFETY: ps <= k < owner.len() = partner.len(), checked above.
+    let span = least as usize..most as usize + 1;
+    let (own_least, own_most, par_most) = owner[span.clone()]
+        .iter()
+        .zip(&partner[span])
+        .fold((u32::MAX, 0u32, 0u32), |(a, b, c), (&i, &j)| {
+            (a.min(i), b.max(i), c.max(j))
+        });
+    assert!(
+        own_least as usize >= lo
+            && (own_most as usize) < hi.min(kin.len())
+            && (par_most as usize) < kin.len(),
+        "a touching pair's index lies outside the block's arrays"
+    );
+    for (ks, len) in padded_groups::<_, N>(touching) {
+        // SAFETY (every unchecked access of the group): each k is a touching pair, so
+        // ps <= k < pairs <= owner.len() = partner.len() and k - ps < xis.len(); its owner i
+        // satisfies lo <= i < hi <= lo + sums.len() and i < kin.len(), its partner j < kin.len():
+        // all checked above.
+        let idx: [(usize, usize, usize); N] = std::array::from_fn(|l| {
+            let k = ks[l] as usize;
             let (i, j) = unsafe { (*owner.get_unchecked(k), *partner.get_unchecked(k)) };
-            let (i, j) = (i as usize, j as usize);
-            outside |= (i >= kin.len()) | (j >= kin.len()) | (i.wrapping_sub(lo) >= hi - lo);
-            *slot = (i, j, k - ps);
-        }
-        assert!(
-            !outside,
-            "a touching pair's index lies outside the block's arrays"
-        );
-        // SAFETY: every lane's owner and partner index `kin` and its slot `xis`, checked above.
+            (i as usize, j as usize, k - ps)
+        });
         let refs = unsafe {
             GroupRefs {
                 owner: std::array::from_fn(|l| kin.get_unchecked(idx[l].0)),
@@ -700,17 +742,20 @@ fn touching_pairs_lanes<const N: usize>(
                 xi: std::array::from_fn(|l| xis.get_unchecked(idx[l].2)),
             }
         };
+        // Gather the group into lanes (`gather`: column by column, or whole rows transposed
+        // with AVX2).
         let (a, b, xi) = gather(&refs);
-        let coef = material_lanes(uniform.as_ref(), |l| {
-            *inp.materials
-                .pair(inp.material[idx[l].0], inp.material[idx[l].1])
+        let pair = uniform.unwrap_or_else(|| {
+            pair_lanes(&std::array::from_fn(|l| {
+                *inp.materials
+                    .pair(inp.material[idx[l].0], inp.material[idx[l].1])
+            }))
         });
-        let out = sphere_pair(&a, &b, xi, coef, Lanes::splat(inp.dt_s), inp.law);
+        let out = sphere_pair(&a, &b, xi, &pair, Lanes::splat(inp.dt_s), inp.law);
         // One contact after the other: force and torque on the owner, on the partner (or its
         // cross share), the history.
         let lane_rows = rows(&out);
-        for (&(i, j, k), [f, ta, tb, xn]) in idx.iter().zip(&lane_rows).take(group.len()) {
-            // SAFETY: k < xis.len() and lo <= i < hi <= lo + sums.len(), checked above.
+        for (&(i, j, k), [f, ta, tb, xn]) in idx.iter().zip(&lane_rows).take(len) {
             unsafe {
                 *xis.get_unchecked_mut(k) = Vec3::new(xn[0], xn[1], xn[2]);
                 sums.get_unchecked_mut(i - lo).add_rows(f, ta);
@@ -743,30 +788,57 @@ fn wall_contacts_lanes<const N: usize>(
     side: impl Fn(&[&SphereKin; N]) -> KinLanes<Lanes<N>>,
     rows: impl Fn(&Results<N>) -> Rows<N>,
 ) {
+    if touch.is_empty() {
+        return;
+    }
     let kin = inp.kin;
-    let uniform = (inp.materials.len() == 1).then(|| *inp.materials.pair(0, 0));
+    // Every index is checked here, in one plain loop, so that the groups below load and store
+    // without checks: each touching contact's slot, and that slot's sphere (in the block and
+    // in `kin`) and wall.
+    let (slots_exist, least_sphere, most_sphere, most_wall) =
+        touch
+            .iter()
+            .fold(
+                (true, u32::MAX, 0u32, 0u32),
+                |(ok, a, b, c), t| match slots.get(t.slot as usize) {
+                    Some(s) => (ok, a.min(s.sphere), b.max(s.sphere), c.max(s.wall)),
+                    None => (false, a, b, c),
+                },
+            );
+    assert!(
+        slots_exist
+            && least_sphere as usize >= lo
+            && (most_sphere as usize) < (lo + bs.len()).min(kin.len())
+            && (most_wall as usize) < inp.walls.len(),
+        "a wall contact's index lies outside the block's arrays"
+    );
+    let uniform = uniform_pair_lanes::<N>(inp.materials);
     // Most walls stand still (a floor, a container): then no lane's wall velocity is gathered.
     let walls_still = inp
         .walls
         .iter()
         .all(|w| w.velocity_mps.iter().all(|c| c.to_bits() == 0));
-    for group in touch.chunks(N) {
-        let at: [&WallTouch; N] = std::array::from_fn(|l| &group[l.min(group.len() - 1)]);
-        let slot: [&WallSlot; N] = std::array::from_fn(|l| &slots[at[l].slot as usize]);
+    for (group, len) in padded_groups::<_, N>(touch) {
+        // SAFETY (every unchecked access of the group): slots, spheres and walls checked above.
+        let slot: [&WallSlot; N] =
+            std::array::from_fn(|l| unsafe { slots.get_unchecked(group[l].slot as usize) });
         let sphere: [usize; N] = std::array::from_fn(|l| slot[l].sphere as usize);
-        let wall: [&Wall; N] = std::array::from_fn(|l| &inp.walls[slot[l].wall as usize]);
+        let wall: [&Wall; N] =
+            std::array::from_fn(|l| unsafe { inp.walls.get_unchecked(slot[l].wall as usize) });
         macro_rules! lanes {
             ($l:ident => $e:expr) => {
                 Lanes::<N>(std::array::from_fn(|$l| $e))
             };
         }
         let n = V3::new(
-            lanes!(l => at[l].normal.x),
-            lanes!(l => at[l].normal.y),
-            lanes!(l => at[l].normal.z),
+            lanes!(l => group[l].normal.x),
+            lanes!(l => group[l].normal.y),
+            lanes!(l => group[l].normal.z),
         );
-        let overlap = lanes!(l => at[l].overlap_m);
-        let k = side(&std::array::from_fn(|l| &kin[sphere[l]]));
+        let overlap = lanes!(l => group[l].overlap_m);
+        let k = side(&std::array::from_fn(|l| unsafe {
+            kin.get_unchecked(sphere[l])
+        }));
         let wall_vel = if walls_still {
             V3::new(Lanes::splat(0.0), Lanes::splat(0.0), Lanes::splat(0.0))
         } else {
@@ -781,19 +853,14 @@ fn wall_contacts_lanes<const N: usize>(
             lanes!(l => slot[l].xi.y),
             lanes!(l => slot[l].xi.z),
         );
-        let (kn, ks, mu, cn_coef, cs_coef) = material_lanes(uniform.as_ref(), |l| {
-            *inp.materials
-                .pair(inp.material[sphere[l]], wall[l].material)
+        let pair = uniform.unwrap_or_else(|| {
+            pair_lanes(&std::array::from_fn(|l| {
+                *inp.materials
+                    .pair(inp.material[sphere[l]], wall[l].material)
+            }))
         });
         // The wall does not move under forces: m_eff is the sphere's mass.
-        let sqrt_m_eff = sqrt_effective_mass(k.inv_mass);
-        let p = LawParams {
-            kn,
-            ks,
-            mu,
-            cn: cn_coef * sqrt_m_eff,
-            cs: cs_coef * sqrt_m_eff,
-        };
+        let p = pair.law(sqrt_effective_mass(k.inv_mass));
         let arm = n.scale(-(k.radius - Lanes::splat(0.5) * overlap));
         let v_rel = (k.vel + k.omega.cross(arm)) - wall_vel;
         let (f, xn) = spring_dashpot(n, overlap, v_rel, xi, &p, Lanes::splat(inp.dt_s), inp.law);
@@ -801,11 +868,14 @@ fn wall_contacts_lanes<const N: usize>(
         // Rows come in fours (the pairs' force, two torques, history): the history fills
         // the fourth place, which is not read.
         let lane_rows = rows(&[f, tq, xn, xn]);
-        for (t, [f, tq, xn, _]) in group.iter().zip(&lane_rows) {
-            let slot = &mut slots[t.slot as usize];
+        for (t, [f, tq, xn, _]) in group.iter().zip(&lane_rows).take(len) {
+            let slot = unsafe { slots.get_unchecked_mut(t.slot as usize) };
             slot.xi = Vec3::new(xn[0], xn[1], xn[2]);
             slot.force = Vec3::new(f[0], f[1], f[2]);
-            bs[slot.sphere as usize - lo].add_rows(f, tq);
+            unsafe {
+                bs.get_unchecked_mut(slot.sphere as usize - lo)
+                    .add_rows(f, tq)
+            };
         }
     }
 }
