@@ -9,9 +9,10 @@
 //!   with [`NormalDashpot::Tensile`] the dashpot may pull while the bodies overlap.
 //! - tangential: the contact's own accumulated tangential displacement `ξ` (its history) is
 //!   first rotated into the current tangent plane (projected, then rescaled to keep its
-//!   length, [`keep_length_factor`]), then incremented by `v_t·dt`; `Fs = −ks·ξ − cs·v_t`. If `|Fs| > μ·Fn` the contact
-//!   slips: `Fs` is scaled to `μ·Fn` and the spring is scaled back to carry it alone,
-//!   `ξ = −Fs/ks` (the dashpot is inactive while slipping, as in PFC's linear model).
+//!   length, [`keep_length_factor`]), then incremented by `v_t·dt`; `Fs = −ks·ξ − cs·v_t`.
+//!   If `|Fs| > μ·Fn` the contact slips: `Fs` is scaled to `μ·Fn` and the spring is scaled
+//!   back to carry it alone, `ξ = −Fs/ks` (the dashpot is inactive while slipping, as in
+//!   PFC's linear model).
 //!
 //! Dashpots `cn = 2·βn·sqrt(m_eff·kn)`, `cs = 2·βs·sqrt(m_eff·ks)` are set per contact from the
 //! effective mass ([`sqrt_effective_mass`]; the mixing rule is in [`super::material`]).
@@ -102,17 +103,19 @@ pub const SERIES_BELOW: f64 = 1e-6;
 /// `sqrt(|ξ|²/|ξ_p|²) = 1/sqrt(1 − c)`, `c = (ξ·n)²/|ξ|²` (`along` = ξ·n); any value when
 /// `ξ = 0` (then `ξ_p = 0`); finite for every finite history.
 ///
-/// One step turns a contact's normal by a tiny angle θ, and `c ≈ θ²` (about 1e-12 in a bed
-/// settling under lunar gravity): there the series `1 + c/2 + 3c²/8` gives the factor to
-/// rounding ([`SERIES_BELOW`]), with one division (`1/|ξ|²`, which depends on the stored
-/// history alone, so it is ready early) and no square root on the law's longest chain of
-/// dependent operations. Lanes above the bound take the exact quotient (skipped when no
-/// lane needs it: same result). Benchmark, one process alternating the two forms in chunks of
-/// steps: 5 to 6 % more sphere-steps per second.
+/// One step turns a contact's normal by a tiny angle θ, and `c ≈ θ²`: up to the bound the
+/// series `1 + c/2 + 3c²/8` gives the factor to rounding ([`SERIES_BELOW`]), with one division
+/// (`1/|ξ|²`, which depends on the stored history alone, so it is ready early) and no square
+/// root on the law's longest chain of dependent operations. Lanes above the bound take the
+/// exact quotient (skipped when no lane needs it: same result). No group of four contacts
+/// needed it in the benchmark's 2 200 steps, 0.21 % of them in the small-bed landing. With
+/// this, `−1/ks` per material pair and phase 2's index checks made once per run, the pair law
+/// gave 1.06–1.08 times the sphere-steps per second at 10 000 spheres and 1.055 at 50 000
+/// (one process alternating the old and the new law in chunks of steps).
 #[inline(always)]
 pub fn keep_length_factor<T: Real>(xi_len2: T, along: T, proj: V3<T>) -> T {
     let zero = T::splat(0.0);
-    // A history too short for `1/|ξ|²` to be finite (below 2.2e-154 m) counts as none: its
+    // A history too short for `1/|ξ|²` to be finite (below 1.5e-154 m) counts as none: its
     // spring force is nothing beside rounding anyway.
     let inv_len2 = T::select(
         xi_len2.gt(T::splat(f64::MIN_POSITIVE)),
