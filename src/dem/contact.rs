@@ -47,7 +47,8 @@ pub struct LawParams<T> {
     /// Tangential dashpot cs, N·s/m.
     pub cs: T,
     /// `−1/ks`, m/N: a slipping contact's spring is `ξ = −Fs/ks`, and a product is cheaper than
-    /// a division per contact (the caller computes it once per material pair).
+    /// a division per contact (mixed once per material pair,
+    /// [`super::material::PairParams::neg_inv_ks`]).
     pub neg_inv_ks: T,
 }
 
@@ -198,7 +199,7 @@ mod tests {
 
     /// The rescaled projection has the length of the history, to rounding, whether the series
     /// or the exact quotient gives the factor: `c` from 0 through both sides of the switch to
-    /// a quarter turn of 60 degrees, lengths from 1 nm to 1 mm.
+    /// 60 degrees, lengths from 1 nm to 1 mm.
     #[test]
     fn rescaled_history_keeps_its_length() {
         let below = SERIES_BELOW.sqrt();

@@ -651,7 +651,7 @@ fn pair_lanes<const N: usize>(params: &[PairParams; N]) -> PairLanes<Lanes<N>> {
         mu: lanes(|p| p.mu),
         cn_coef: lanes(|p| p.normal_dashpot_coef),
         cs_coef: lanes(|p| p.tangential_dashpot_coef),
-        neg_inv_ks: lanes(|p| -1.0 / p.ks),
+        neg_inv_ks: lanes(|p| p.neg_inv_ks),
     }
 }
 

@@ -85,6 +85,11 @@ pub struct PairParams {
     pub normal_dashpot_coef: f64,
     /// `2·βs·sqrt(ks)`: the tangential dashpot is this times `sqrt(m_eff)`.
     pub tangential_dashpot_coef: f64,
+    /// `−1/ks`, m/N: a slipping contact's spring is `ξ = −Fs/ks`, and the law multiplies by
+    /// this instead of dividing per contact. Derived, so not stored: a loaded table mixes its
+    /// pairs afresh (the stored layout is the one saved before this field existed).
+    #[serde(skip)]
+    pub neg_inv_ks: f64,
 }
 
 impl PairParams {
@@ -106,6 +111,7 @@ impl PairParams {
             beta_s,
             normal_dashpot_coef: 2.0 * beta_n * kn.sqrt(),
             tangential_dashpot_coef: 2.0 * beta_s * ks.sqrt(),
+            neg_inv_ks: -1.0 / ks,
         }
     }
 }
@@ -114,10 +120,32 @@ impl PairParams {
 pub type MaterialId = u16;
 
 /// All materials of a world with the mixed parameters of every pair, looked up in O(1).
+/// The pairs are derived from the materials: a loaded table mixes them afresh.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(from = "StoredMaterialTable")]
 pub struct MaterialTable {
     materials: Vec<Material>,
     pairs: Vec<PairParams>,
+}
+
+/// A [`MaterialTable`] as it is stored (checkpoints keep the pairs' layout of earlier
+/// versions); only its materials are read back.
+#[derive(Deserialize)]
+struct StoredMaterialTable {
+    materials: Vec<Material>,
+    #[allow(dead_code)]
+    pairs: Vec<PairParams>,
+}
+
+impl From<StoredMaterialTable> for MaterialTable {
+    fn from(stored: StoredMaterialTable) -> Self {
+        let mut table = MaterialTable {
+            materials: stored.materials,
+            pairs: Vec::new(),
+        };
+        table.rebuild_pairs();
+        table
+    }
 }
 
 impl MaterialTable {
@@ -196,5 +224,42 @@ impl MaterialTable {
     /// All materials, in id order.
     pub fn iter(&self) -> impl Iterator<Item = &Material> {
         self.materials.iter()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn material(name: &str, k: f64, mu: f64) -> Material {
+        Material {
+            name: name.into(),
+            density_kg_per_m3: 2770.0,
+            normal_stiffness_n_per_m: k,
+            tangential_stiffness_n_per_m: 0.8 * k,
+            friction_coefficient: mu,
+            normal_damping_ratio: 0.7,
+            tangential_damping_ratio: 0.3,
+        }
+    }
+
+    /// A table saved and loaded (as checkpoints do) has the same mixed pairs, `−1/ks`
+    /// included, though that is not stored: a stored pair is still seven numbers, the layout
+    /// of the checkpoints saved before it existed.
+    #[test]
+    fn loaded_table_mixes_its_pairs_afresh() {
+        let mut table = MaterialTable::default();
+        table.add(material("regolith", 1e5, 0.3)).unwrap();
+        table.add(material("lander", 4e6, 0.5)).unwrap();
+        let bytes = postcard::to_stdvec(&table).unwrap();
+        let loaded: MaterialTable = postcard::from_bytes(&bytes).unwrap();
+        for a in 0..2 {
+            for b in 0..2 {
+                let p = loaded.pair(a, b);
+                assert_eq!(p, table.pair(a, b));
+                assert_eq!(p.neg_inv_ks.to_bits(), (-1.0 / p.ks).to_bits());
+            }
+        }
+        assert_eq!(postcard::to_stdvec(table.pair(0, 1)).unwrap().len(), 7 * 8);
     }
 }
