@@ -126,6 +126,59 @@ pub struct Calibration {
     pub best: usize,
 }
 
+/// Checks every point of the grid before hours of runs; the error names the point.
+pub fn check_grid(base: &TriaxialConfig, kns: &[f64], mus: &[f64]) -> anyhow::Result<()> {
+    use anyhow::Context as _;
+    for (k, m) in kns.iter().flat_map(|k| mus.iter().map(move |m| (*k, *m))) {
+        with_overrides(
+            base,
+            &TriaxialOverrides {
+                kn_n_per_m: Some(k),
+                mu: Some(m),
+                confining_kpa: None,
+            },
+        )
+        .with_context(|| format!("grid point kn = {k}, mu = {m}"))?;
+    }
+    Ok(())
+}
+
+impl Calibration {
+    /// The best fit's row.
+    pub fn best_row(&self) -> &CalibrationRow {
+        &self.rows[self.best]
+    }
+
+    /// Whether the best fit lies on the edge of a grid axis of more than one value (then the
+    /// lab curve may lie outside the grid, and the grid should be widened).
+    pub fn best_on_edge(&self, kns: &[f64], mus: &[f64]) -> bool {
+        let edge = |v: f64, all: &[f64]| {
+            all.len() > 1
+                && (v == all.iter().copied().fold(f64::INFINITY, f64::min)
+                    || v == all.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+        };
+        let b = self.best_row();
+        edge(b.kn, kns) || edge(b.mu, mus)
+    }
+
+    /// The header of the fitted landing configuration: what it was fitted against, the
+    /// parameters and the misfit, and where the rest came from.
+    pub fn fitted_header(&self, base: &TriaxialConfig, landing_config: &Path) -> String {
+        let b = self.best_row();
+        format!(
+            "Landing configuration with the dust contact law fitted by `lunar-dust calibrate`\n\
+             against {} at sigma2 = {} kPa: kn = ks = {:.3e} N/m, mu = {} (misfit {:.1} kPa).\n\
+             Everything else from {}.",
+            base.lab_curve.name,
+            base.loading.confining_kpa,
+            b.kn,
+            b.mu,
+            b.misfit_kpa,
+            landing_config.display()
+        )
+    }
+}
+
 /// Runs the grid. A point whose run fails is recorded in [`Calibration::failed`] and the grid
 /// goes on; it is an error only if every point fails.
 pub fn calibrate(

@@ -5,14 +5,21 @@
 //! follow a linear spring–dashpot law with no tension and Coulomb slip (Lu et al., *Spacecraft
 //! Engineering* 2011).
 //!
-//! Layers, each knowing only those above it in this list:
-//! - [`dem`]: the engine (bodies, contacts, bonds, walls, integration, checkpoints);
-//! - [`config`]: the YAML configurations, validated;
+//! Layers, each knowing only those above it in this list (`ARCHITECTURE.md` has the whole
+//! picture):
+//! - [`dem`]: the engine (bodies, contacts, bonds, walls, integration, checkpoints); it knows
+//!   nothing of scenarios, ROS or MCAP;
+//! - [`fsutil`]: atomic file writes;
+//! - [`config`]: the YAML configurations, validated, and the [`config::Touchdown`] input;
 //! - [`scenario`]: the settled bed, the lander, the triaxial test;
-//! - [`stats`], [`predict`]: the levitation statistics and the predictor;
+//! - [`stats`], [`predict`]: the levitation statistics, the predictor and the sweep;
 //! - [`calibrate`]: the contact law fitted to a lab triaxial curve;
-//! - [`ros`], [`bag`]: the ROS 2 node and the MCAP bags, front ends over the predictor;
-//! - [`bench`](mod@bench), [`report`], [`plot`]: benchmarks, tables, figures.
+//! - [`ros`]: the ROS 2 messages and the node's rules, without DDS;
+//! - `bag` (feature `bag`): ROS 2 bags in MCAP, the recorder and the replay;
+//! - `node` (feature `node`): the ROS 2 node over DDS;
+//! - [`bench`](mod@bench), [`report`], `plot` (feature `plots`): benchmarks, tables, figures.
+//!
+//! `cargo build --no-default-features` builds the engine and the predictor alone.
 //!
 //! ```
 //! use lunar_dust::dem::{BodyInit, Material, Vec3, Wall, World, WorldParams};
@@ -39,12 +46,18 @@
 //! assert!((z - 1e-3).abs() < 1e-5, "the grain rests on the floor, z = {z}");
 //! ```
 
+#![warn(missing_docs)]
+
+#[cfg(feature = "bag")]
 pub mod bag;
 pub mod bench;
 pub mod calibrate;
 pub mod config;
 pub mod dem;
 pub mod fsutil;
+#[cfg(feature = "node")]
+pub mod node;
+#[cfg(feature = "plots")]
 pub mod plot;
 pub mod predict;
 pub mod report;

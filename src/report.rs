@@ -6,7 +6,8 @@ use std::path::Path;
 use crate::fsutil::write_atomic;
 use crate::predict::Prediction;
 
-/// Creates `dir` and writes `prediction.json`, `series.csv`, `snapshots.csv` and the figures.
+/// Creates `dir` and writes `prediction.json`, `series.csv`, `snapshots.csv` and (feature
+/// `plots`) the figures, titled `label`.
 pub fn write_prediction(dir: &Path, p: &Prediction, label: &str) -> anyhow::Result<()> {
     std::fs::create_dir_all(dir)?;
     write_atomic(
@@ -32,8 +33,19 @@ pub fn write_prediction(dir: &Path, p: &Prediction, label: &str) -> anyhow::Resu
         }
     }
     write_atomic(&dir.join("snapshots.csv"), s.as_bytes())?;
+    #[cfg(feature = "plots")]
     crate::plot::prediction_figures(dir, p, label).map_err(|e| anyhow::anyhow!("plotting: {e}"))?;
+    #[cfg(not(feature = "plots"))]
+    let _ = label;
     Ok(())
+}
+
+/// A short label of a prediction's case for legends and titles: speed, angle, stiffness.
+pub fn label(p: &Prediction) -> String {
+    format!(
+        "{:.1} m/s, {:.0} deg, k = {:.2e} N/m",
+        p.touchdown_speed_mps, p.touchdown_angle_deg, p.dust_stiffness_n_per_m
+    )
 }
 
 /// The summary table of one prediction.

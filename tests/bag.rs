@@ -3,6 +3,7 @@
 //! writers (`mcap-ros2-support`, `rosbags`) replay, under remapped names; replays are
 //! deterministic and give the predictor's own answer; bad bags get clear errors.
 
+mod common;
 mod interop;
 
 use std::path::{Path, PathBuf};
@@ -337,14 +338,7 @@ fn bags_from_third_party_writers_replay_under_remapped_names() {
     );
     let predictor = tiny_predictor();
     let direct = predictor
-        .predict(
-            &Touchdown {
-                velocity_mps: [0.0, 0.0, -2.0].into(),
-                attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
-            },
-            &Overrides::default(),
-            &mut |_| {},
-        )
+        .predict(&common::vertical_2mps(), &Overrides::default(), &mut |_| {})
         .unwrap();
     let remap = vec![
         ("/nav/velocity".to_string(), "/lander/velocity".to_string()),

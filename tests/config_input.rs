@@ -1,5 +1,7 @@
 //! Bad configuration and bad touchdown input: a clear error naming what is wrong, no panic.
 
+mod common;
+
 use lunar_dust::config::{ConfigError, LandingConfig, TouchdownConfig};
 use lunar_dust::predict::Touchdown;
 use proptest::prelude::*;
@@ -96,6 +98,11 @@ fn out_of_range_values_name_their_key() {
             "prediction.sample_interval_s",
         ),
         ("numerics:\n  threads: 0\n", "numerics.threads"),
+        ("dust:\n  name: lander\n", "dust.name"),
+        (
+            "dust:\n  friction_coefficient: -0.1\n",
+            "dust.friction_coefficient",
+        ),
         (
             "numerics:\n  sleep:\n    enabled: true\n    sleep_speed_mps: 0.1\n    sleep_after_s: 0.02\n    wake_speed_mps: 0.01\n    wake_overlap_fraction: 0.01\n",
             "numerics.sleep.wake_speed_mps",
@@ -107,42 +114,55 @@ fn out_of_range_values_name_their_key() {
     }
 }
 
+#[test]
+fn materials_are_named_by_their_role() {
+    // Unnamed in the file, named by the key; a partial lander material keeps its role's name.
+    let c = LandingConfig::from_yaml("lander:\n  material:\n    friction_coefficient: 0.5\n", "t")
+        .unwrap();
+    assert_eq!(c.dust.name, "dust");
+    assert_eq!(c.lander.material.name, "lander");
+    assert_eq!(c.lander.material.friction_coefficient, 0.5);
+    // The written form (with names) reads back the same.
+    let text = serde_saphyr::to_string(&c).unwrap();
+    assert_eq!(LandingConfig::from_yaml(&text, "back").unwrap(), c);
+}
+
 fn limits() -> TouchdownConfig {
     TouchdownConfig::default()
 }
 
 #[test]
 fn bad_touchdowns_are_refused_with_a_clear_reason() {
-    let ok = Touchdown::from_speed_angle(2.0, 15.0, 0.0, [1.0, 0.0, 0.0, 0.0]);
+    let ok = Touchdown::from_speed_angle(2.0, 15.0, 0.0, common::LEVEL);
     ok.validate(&limits()).unwrap();
     let cases: Vec<(Touchdown, &str, &str)> = vec![
         (
-            Touchdown::from_speed_angle(f64::NAN, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0]),
+            Touchdown::from_speed_angle(f64::NAN, 0.0, 0.0, common::LEVEL),
             "touchdown.velocity_mps",
             "NaN",
         ),
         (
-            Touchdown::from_speed_angle(0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0]),
+            Touchdown::from_speed_angle(0.0, 0.0, 0.0, common::LEVEL),
             "touchdown.speed_mps",
             "> 0",
         ),
         (
-            Touchdown::from_speed_angle(-2.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0]),
+            Touchdown::from_speed_angle(-2.0, 0.0, 0.0, common::LEVEL),
             "touchdown.velocity_mps",
             "downwards",
         ),
         (
-            Touchdown::from_speed_angle(40.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0]),
+            Touchdown::from_speed_angle(40.0, 0.0, 0.0, common::LEVEL),
             "touchdown.speed_mps",
             "max_speed",
         ),
         (
-            Touchdown::from_speed_angle(2.0, 120.0, 0.0, [1.0, 0.0, 0.0, 0.0]),
+            Touchdown::from_speed_angle(2.0, 120.0, 0.0, common::LEVEL),
             "touchdown.velocity_mps",
             "downwards",
         ),
         (
-            Touchdown::from_speed_angle(2.0, 75.0, 0.0, [1.0, 0.0, 0.0, 0.0]),
+            Touchdown::from_speed_angle(2.0, 75.0, 0.0, common::LEVEL),
             "touchdown.angle_deg",
             "max_angle",
         ),
@@ -182,7 +202,7 @@ fn bad_touchdowns_are_refused_with_a_clear_reason() {
     // A velocity given directly, pointing up.
     let up = Touchdown {
         velocity_mps: lunar_dust::dem::Vec3::new(0.0, 0.0, 1.0),
-        attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
+        attitude_wxyz: common::LEVEL,
     };
     assert_eq!(
         key_of(up.validate(&limits()).unwrap_err()),

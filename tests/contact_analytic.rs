@@ -1,5 +1,6 @@
 //! The contact law against closed-form results for a head-on collision of two equal spheres
-//! (paper-summary section 2; Schwager & Pöschel 2007 for the no-tension dashpot).
+//! (Lu et al. 2011, `docs/method.md#contact-law`; Schwager & Pöschel 2007 for the no-tension
+//! dashpot).
 
 mod common;
 use common::*;

@@ -1,9 +1,11 @@
-//! The landing against the paper's findings (paper-summary section 6), on the reduced bed of
+//! The landing against the paper's findings (Lu et al. 2011; `docs/method.md#figures-reproduced`), on the reduced bed of
 //! `tests/data/small_bed.yaml` (its settled bed is committed in `tests/data/beds/`; if the bed
 //! format changes it is rebuilt, which takes about a minute).
 //!
 //! Predictions are shared between the tests of this file: each case runs once, on one core, and
 //! the tests (run side by side by the harness) wait for the cases they need.
+
+mod common;
 
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex, OnceLock};
@@ -44,7 +46,7 @@ fn case(speed: f64, angle: f64, stiffness: f64, sleep: bool) -> Prediction {
         .or_default()
         .clone();
     slot.get_or_init(|| {
-        let td = Touchdown::from_speed_angle(speed, angle, 0.0, [1.0, 0.0, 0.0, 0.0]);
+        let td = Touchdown::from_speed_angle(speed, angle, 0.0, common::LEVEL);
         let o = Overrides {
             dust_stiffness_n_per_m: Some(stiffness),
         };

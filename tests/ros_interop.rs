@@ -4,6 +4,7 @@
 //! HeightHistogram (`tests/interop/peer.py`). The node runs as the real binary; everything
 //! inside a loopback-only network namespace.
 
+mod common;
 mod interop;
 mod netns;
 
@@ -30,7 +31,7 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
         .predict(
             &Touchdown {
                 velocity_mps: [0.5, 0.0, -2.0].into(),
-                attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
+                attitude_wxyz: common::LEVEL,
             },
             &Overrides::default(),
             &mut |_| {},

@@ -2,6 +2,7 @@
 //! loopback-only network namespace: a valid descent gives the same prediction as the
 //! predictor called directly, and every kind of bad input gives REJECTED_INPUT with a reason.
 
+mod common;
 mod netns;
 
 use std::path::Path;
@@ -9,10 +10,10 @@ use std::time::{Duration, Instant};
 
 use futures::StreamExt;
 use lunar_dust::config::LandingConfig;
-use lunar_dust::predict::{Overrides, Predictor, Touchdown};
+use lunar_dust::node;
+use lunar_dust::predict::{Overrides, Predictor};
 use lunar_dust::ros::config::{DiscoveryRange, NodeConfig};
 use lunar_dust::ros::msgs::*;
-use lunar_dust::ros::node;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 
@@ -40,14 +41,7 @@ fn node_predicts_for_valid_input_and_rejects_bad_input() {
     let landing = LandingConfig::load(&cfg.predictor_config).unwrap();
     let direct = Predictor::new(landing, &mut |_| {})
         .unwrap()
-        .predict(
-            &Touchdown {
-                velocity_mps: [0.0, 0.0, -2.0].into(),
-                attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
-            },
-            &Overrides::default(),
-            &mut |_| {},
-        )
+        .predict(&common::vertical_2mps(), &Overrides::default(), &mut |_| {})
         .unwrap();
 
     let rt = tokio::runtime::Builder::new_multi_thread()

@@ -1,6 +1,8 @@
 //! Free rotation of an asymmetric clump: Euler's equations in the body frame. Without torque
 //! the angular momentum (world frame) and the rotational energy are constants of the motion.
 
+mod common;
+
 use lunar_dust::dem::shape::ShapeLibrary;
 use lunar_dust::dem::{BodyInit, Material, TimeStep, Vec3, World, WorldParams};
 use nalgebra::UnitQuaternion;
@@ -13,17 +15,7 @@ fn torque_free_asymmetric_clump_keeps_angular_momentum_and_energy() {
         ..WorldParams::default()
     })
     .unwrap();
-    let mat = w
-        .add_material(Material {
-            name: "dust".into(),
-            density_kg_per_m3: 2770.0,
-            normal_stiffness_n_per_m: 1e5,
-            tangential_stiffness_n_per_m: 1e5,
-            friction_coefficient: 0.3,
-            normal_damping_ratio: 0.7,
-            tangential_damping_ratio: 0.7,
-        })
-        .unwrap();
+    let mat = w.add_material(common::dust()).unwrap();
     // The sub-rounded template has no symmetry: three distinct principal moments.
     let lib = ShapeLibrary::paper();
     let unit = lib.get("sub-rounded").unwrap().unit_shape().unwrap();
@@ -33,7 +25,7 @@ fn torque_free_asymmetric_clump_keeps_angular_momentum_and_energy() {
         i[1] - i[0] > 1e-3 * i[2] && i[2] - i[1] > 1e-3 * i[2],
         "needs three distinct moments"
     );
-    let clump = unit.scaled(1e-3, 2770.0);
+    let clump = unit.scaled(1e-3, common::RHO);
     let mut init = BodyInit::at(Vec3::new(0.01, 0.02, 0.03));
     init.orientation = UnitQuaternion::from_euler_angles(0.3, -0.7, 1.1);
     // Mostly about the intermediate axis: the unstable case, which tumbles.
@@ -76,13 +68,8 @@ fn symmetric_top_precesses_at_the_euler_rate() {
     .unwrap();
     let mat = w
         .add_material(Material {
-            name: "dust".into(),
-            density_kg_per_m3: 2770.0,
-            normal_stiffness_n_per_m: 1e5,
-            tangential_stiffness_n_per_m: 1e5,
-            friction_coefficient: 0.3,
-            normal_damping_ratio: 0.7,
             tangential_damping_ratio: 0.0,
+            ..common::dust()
         })
         .unwrap();
     // Three equal corners at 120° about an axis: a symmetric top.
@@ -92,7 +79,7 @@ fn symmetric_top_precesses_at_the_euler_rate() {
         .unwrap()
         .unit_shape()
         .unwrap()
-        .scaled(1e-3, 2770.0);
+        .scaled(1e-3, common::RHO);
     let i = clump.principal_inertia_kg_m2;
     assert!(
         (i[0] - i[1]).abs() < 1e-4 * i[0] && (i[2] - i[0]) > 0.1 * i[0],

@@ -309,6 +309,7 @@ fn bad_triaxial_configs_name_the_key() {
     assert_eq!(paper.specimen.diameter_m, 0.039);
 }
 
+#[cfg(feature = "plots")]
 #[test]
 fn the_stress_strain_figure_is_a_png() {
     let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("stress_strain.png");

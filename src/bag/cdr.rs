@@ -1,5 +1,5 @@
 //! ROS 2 message payloads: `00 01 00 00` (CDR little endian, XCDR1) then the fields in `.msg`
-//! order, aligned from after the 4-byte header (`../shared/reference/ros2-mcap-notes.md`).
+//! order, aligned from after the 4-byte header (OMG CDR, as ROS 2's rmw layers write it: `docs/ros2-mcap.md#message-payloads-cdr`).
 
 use byteorder::{BigEndian, LittleEndian};
 use serde::{Serialize, de::DeserializeOwned};

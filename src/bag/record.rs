@@ -136,7 +136,7 @@ pub fn write_offline(
     path: &Path,
     topics: &crate::ros::config::Topics,
     frame_id: &str,
-    touchdown: &crate::predict::Touchdown,
+    touchdown: &crate::config::Touchdown,
     prediction: &crate::predict::Prediction,
     t0_s: f64,
 ) -> Result<(), BagError> {

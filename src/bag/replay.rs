@@ -413,6 +413,39 @@ impl ReplayReport {
             .filter(|r| r.message.status == DustPrediction::STATUS_OK)
     }
 
+    /// The report as the CLI's `--json` prints it: the bag, the counts, the speed, and one row
+    /// per prediction-topic message.
+    pub fn json(&self) -> serde_json::Value {
+        let rows: Vec<_> = self
+            .rows
+            .iter()
+            .map(|r| {
+                let v = &r.message.touchdown_velocity;
+                serde_json::json!({
+                    "bag_time_s": r.bag_time_s,
+                    "status": r.message.status,
+                    "message": r.message.message,
+                    "touchdown_velocity_mps": [v.x, v.y, v.z],
+                    "max_height_m": r.message.max_height_m,
+                    "peak_levitated_count": r.message.peak_levitated_count,
+                    "scale_height_m": r.message.scale_height_m,
+                    "cloud_top_at_peak_m": r.prediction.as_ref().map(|p| p.cloud_top_at_peak_m),
+                })
+            })
+            .collect();
+        serde_json::json!({
+            "input": self.input,
+            "output": self.output,
+            "predictions": self.predictions().count(),
+            "rejected_inputs": self.rejected_inputs,
+            "damage": self.damage,
+            "bag_duration_s": self.bag_duration_s,
+            "wall_s": self.wall_s,
+            "bag_s_per_wall_s": self.speed(),
+            "rows": rows,
+        })
+    }
+
     /// The summary table the CLI prints.
     pub fn table(&self) -> String {
         use std::fmt::Write as _;

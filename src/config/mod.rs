@@ -8,9 +8,11 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-use crate::dem::SleepParams;
+use crate::dem::{Material, SleepParams};
 
+pub mod touchdown;
 pub mod triaxial;
+pub use touchdown::{Touchdown, TouchdownConfig};
 pub use triaxial::TriaxialConfig;
 
 /// A configuration that cannot be used.
@@ -69,78 +71,31 @@ pub(crate) fn in_range(key: &str, v: f64, lo: f64, hi: f64, what: &str) -> Resul
     }
 }
 
-/// Contact and mass properties of a material (dust or lander).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct MaterialConfig {
-    /// kg/m³.
-    pub density_kg_per_m3: f64,
-    /// Contact normal stiffness, N/m.
-    pub normal_stiffness_n_per_m: f64,
-    /// Contact tangential stiffness, N/m.
-    pub tangential_stiffness_n_per_m: f64,
-    /// Coulomb friction coefficient.
-    pub friction_coefficient: f64,
-    /// Normal critical damping ratio, [0, 1).
-    pub normal_damping_ratio: f64,
-    /// Tangential critical damping ratio, [0, 1).
-    pub tangential_damping_ratio: f64,
+/// Checks a material of a configuration: its fields by the engine's rules
+/// ([`Material::validate_at`]), the errors named by the key `at`, and its name, which is the
+/// material's role (`role`): a file may leave it out or give that.
+pub(crate) fn validate_material(m: &Material, at: &str, role: &str) -> Result<(), ConfigError> {
+    if !(m.name.is_empty() || m.name == role) {
+        return Err(invalid(
+            &format!("{at}.name"),
+            &m.name,
+            &format!("the material is named by its role: leave the key out or write \"{role}\""),
+        ));
+    }
+    m.validate_at(at).map_err(|e| match e {
+        crate::dem::DemError::InvalidParameter {
+            name,
+            value,
+            requirement,
+        } => invalid(&name, value, &requirement),
+        other => invalid(at, "?", &other.to_string()),
+    })
 }
 
-impl Default for MaterialConfig {
-    /// The paper's dust: 1e5 N/m, μ = 0.3, 2770 kg/m³, β = 0.7.
-    fn default() -> Self {
-        MaterialConfig {
-            density_kg_per_m3: 2770.0,
-            normal_stiffness_n_per_m: 1e5,
-            tangential_stiffness_n_per_m: 1e5,
-            friction_coefficient: 0.3,
-            normal_damping_ratio: 0.7,
-            tangential_damping_ratio: 0.7,
-        }
-    }
-}
-
-impl MaterialConfig {
-    pub(crate) fn validate(&self, at: &str) -> Result<(), ConfigError> {
-        positive(&format!("{at}.density_kg_per_m3"), self.density_kg_per_m3)?;
-        positive(
-            &format!("{at}.normal_stiffness_n_per_m"),
-            self.normal_stiffness_n_per_m,
-        )?;
-        positive(
-            &format!("{at}.tangential_stiffness_n_per_m"),
-            self.tangential_stiffness_n_per_m,
-        )?;
-        in_range(
-            &format!("{at}.friction_coefficient"),
-            self.friction_coefficient,
-            0.0,
-            10.0,
-            "must lie in [0, 10]",
-        )?;
-        for (k, v) in [
-            ("normal_damping_ratio", self.normal_damping_ratio),
-            ("tangential_damping_ratio", self.tangential_damping_ratio),
-        ] {
-            if !(v.is_finite() && (0.0..1.0).contains(&v)) {
-                return Err(invalid(&format!("{at}.{k}"), v, "must lie in [0, 1)"));
-            }
-        }
-        Ok(())
-    }
-
-    /// The engine's material of this name.
-    pub fn material(&self, name: &str) -> crate::dem::Material {
-        crate::dem::Material {
-            name: name.into(),
-            density_kg_per_m3: self.density_kg_per_m3,
-            normal_stiffness_n_per_m: self.normal_stiffness_n_per_m,
-            tangential_stiffness_n_per_m: self.tangential_stiffness_n_per_m,
-            friction_coefficient: self.friction_coefficient,
-            normal_damping_ratio: self.normal_damping_ratio,
-            tangential_damping_ratio: self.tangential_damping_ratio,
-        }
+/// Gives a material left unnamed in a file its role's name.
+pub(crate) fn name_material(m: &mut Material, role: &str) {
+    if m.name.is_empty() {
+        m.name = role.into();
     }
 }
 
@@ -255,8 +210,8 @@ pub struct LanderConfig {
     pub disc_diameter_m: f64,
     /// Diameter of the spheres it is built of, m.
     pub sphere_diameter_m: f64,
-    /// Material.
-    pub material: MaterialConfig,
+    /// Material (named `lander`).
+    pub material: Material,
 }
 
 impl Default for LanderConfig {
@@ -265,7 +220,8 @@ impl Default for LanderConfig {
         LanderConfig {
             disc_diameter_m: 0.15,
             sphere_diameter_m: 0.02,
-            material: MaterialConfig {
+            material: Material {
+                name: "lander".into(),
                 density_kg_per_m3: 25_000.0,
                 normal_stiffness_n_per_m: 1e6,
                 tangential_stiffness_n_per_m: 1e6,
@@ -273,40 +229,6 @@ impl Default for LanderConfig {
                 normal_damping_ratio: 0.7,
                 tangential_damping_ratio: 0.7,
             },
-        }
-    }
-}
-
-/// The touchdown: velocity and attitude, and the limits an input must respect.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct TouchdownConfig {
-    /// Touchdown speed, m/s.
-    pub speed_mps: f64,
-    /// Angle of the velocity from the downward vertical, degrees.
-    pub angle_deg: f64,
-    /// Azimuth of the velocity's horizontal part, from +x towards +y, degrees.
-    pub azimuth_deg: f64,
-    /// Attitude of the disc as a quaternion `[w, x, y, z]` (identity: disc horizontal).
-    pub attitude_wxyz: [f64; 4],
-    /// Largest speed accepted, m/s.
-    pub max_speed_mps: f64,
-    /// Largest velocity angle from vertical accepted, degrees.
-    pub max_angle_deg: f64,
-    /// Largest tilt of the disc from horizontal accepted, degrees.
-    pub max_tilt_deg: f64,
-}
-
-impl Default for TouchdownConfig {
-    fn default() -> Self {
-        TouchdownConfig {
-            speed_mps: 2.0,
-            angle_deg: 0.0,
-            azimuth_deg: 0.0,
-            attitude_wxyz: [1.0, 0.0, 0.0, 0.0],
-            max_speed_mps: 6.0,
-            max_angle_deg: 60.0,
-            max_tilt_deg: 30.0,
         }
     }
 }
@@ -380,8 +302,8 @@ impl Default for NumericsConfig {
 pub struct LandingConfig {
     /// Gravitational acceleration (downward), m/s². The Moon: 1.62; the paper used 1.68.
     pub gravity_mps2: f64,
-    /// Dust material.
-    pub dust: MaterialConfig,
+    /// Dust material (named `dust`).
+    pub dust: Material,
     /// The bed.
     pub bed: BedConfig,
     /// The lander.
@@ -401,7 +323,7 @@ impl Default for LandingConfig {
     fn default() -> Self {
         LandingConfig {
             gravity_mps2: 1.62,
-            dust: MaterialConfig::default(),
+            dust: Material::default(),
             bed: BedConfig::default(),
             lander: LanderConfig::default(),
             touchdown: TouchdownConfig::default(),
@@ -435,7 +357,9 @@ pub fn read_text(path: &Path) -> Result<String, ConfigError> {
 impl LandingConfig {
     /// Parses YAML (`origin` names it in errors) and validates it.
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: LandingConfig = parse_yaml(text, origin)?;
+        let mut cfg: LandingConfig = parse_yaml(text, origin)?;
+        name_material(&mut cfg.dust, "dust");
+        name_material(&mut cfg.lander.material, "lander");
         cfg.validate()?;
         Ok(cfg)
     }
@@ -467,8 +391,8 @@ impl LandingConfig {
             100.0,
             "must lie in [0.001, 100] m/s^2",
         )?;
-        self.dust.validate("dust")?;
-        self.lander.material.validate("lander.material")?;
+        validate_material(&self.dust, "dust", "dust")?;
+        validate_material(&self.lander.material, "lander.material", "lander")?;
         let b = &self.bed;
         in_range(
             "bed.width_lander_diameters",
@@ -587,7 +511,7 @@ impl LandingConfig {
             other => invalid("numerics.sleep", "?", &other.to_string()),
         })?;
         // The touchdown given in the file is an input like any other.
-        crate::predict::Touchdown::from_config(t).validate(t)?;
+        Touchdown::from_config(t).validate(t)?;
         Ok(())
     }
 }

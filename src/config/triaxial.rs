@@ -6,7 +6,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{ConfigError, MaterialConfig, in_range, invalid, parse_yaml, positive, read_text};
+use super::{
+    ConfigError, in_range, invalid, name_material, parse_yaml, positive, read_text,
+    validate_material,
+};
+use crate::dem::Material;
 
 /// The specimen: a cylinder of clumps.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -71,7 +75,7 @@ pub struct MembraneConfig {
     pub bond_damping_ratio: f64,
     /// Contact properties of the membrane spheres against grains (friction 0: a lubricated
     /// latex membrane that carries no axial load).
-    pub material: MaterialConfig,
+    pub material: Material,
 }
 
 impl Default for MembraneConfig {
@@ -84,9 +88,10 @@ impl Default for MembraneConfig {
             bond_normal_stiffness_n_per_m: 100.0,
             bond_shear_stiffness_n_per_m: 100.0,
             bond_damping_ratio: 0.7,
-            material: MaterialConfig {
+            material: Material {
+                name: "membrane".into(),
                 friction_coefficient: 0.0,
-                ..MaterialConfig::default()
+                ..Material::default()
             },
         }
     }
@@ -181,13 +186,13 @@ pub struct TriaxialConfig {
     /// The specimen.
     pub specimen: SpecimenConfig,
     /// The grains' contact law (the parameters being calibrated: kn = ks and μ).
-    pub grains: MaterialConfig,
+    pub grains: Material,
     /// The membrane.
     pub membrane: MembraneConfig,
     /// The rigid platens and the mould. Friction 1 by default: under the smaller-μ mixing rule
     /// the grains meet the platens with their own μ (rough ends, as the lab's porous
     /// stones); during compaction the grains' friction is the compaction friction anyway.
-    pub platen: MaterialConfig,
+    pub platen: Material,
     /// Specimen preparation.
     pub preparation: PreparationConfig,
     /// Shearing.
@@ -206,11 +211,15 @@ impl Default for TriaxialConfig {
         TriaxialConfig {
             gravity_mps2: 9.81,
             specimen: SpecimenConfig::default(),
-            grains: MaterialConfig::default(),
+            grains: Material {
+                name: "grains".into(),
+                ..Material::default()
+            },
             membrane: MembraneConfig::default(),
-            platen: MaterialConfig {
+            platen: Material {
+                name: "platen".into(),
                 friction_coefficient: 1.0,
-                ..MaterialConfig::default()
+                ..Material::default()
             },
             preparation: PreparationConfig::default(),
             loading: LoadingConfig::default(),
@@ -224,7 +233,10 @@ impl Default for TriaxialConfig {
 impl TriaxialConfig {
     /// Parses YAML (`origin` names it in errors) and validates it.
     pub fn from_yaml(text: &str, origin: &str) -> Result<Self, ConfigError> {
-        let cfg: TriaxialConfig = parse_yaml(text, origin)?;
+        let mut cfg: TriaxialConfig = parse_yaml(text, origin)?;
+        name_material(&mut cfg.grains, "grains");
+        name_material(&mut cfg.platen, "platen");
+        name_material(&mut cfg.membrane.material, "membrane");
         cfg.validate()?;
         Ok(cfg)
     }
@@ -282,10 +294,10 @@ impl TriaxialConfig {
         if s.shapes.is_empty() {
             return Err(invalid("specimen.shapes", "[]", "needs at least one shape"));
         }
-        self.grains.validate("grains")?;
-        self.platen.validate("platen")?;
+        validate_material(&self.grains, "grains", "grains")?;
+        validate_material(&self.platen, "platen", "platen")?;
         let m = &self.membrane;
-        m.material.validate("membrane.material")?;
+        validate_material(&m.material, "membrane.material", "membrane")?;
         positive("membrane.sphere_radius_m", m.sphere_radius_m)?;
         if m.layers < 3 {
             return Err(invalid("membrane.layers", m.layers, "must be >= 3"));

@@ -21,11 +21,13 @@ use serde::{Deserialize, Serialize};
 
 use super::error::{DemError, DemResult, require_non_negative, require_positive};
 
-/// A contact material. All quantities SI.
+/// A contact material. All quantities SI. Read from a configuration, a missing field takes its
+/// [`Material::default`] value and a missing name is empty (the configuration names it).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Material {
     /// Name used in messages and configs.
+    #[serde(default)]
     pub name: String,
     /// Grain density ρ, kg/m³ (used for clump masses; ignored for walls).
     pub density_kg_per_m3: f64,
@@ -41,10 +43,32 @@ pub struct Material {
     pub tangential_damping_ratio: f64,
 }
 
+impl Default for Material {
+    /// The paper's lunar dust (Lu et al. 2011): 2770 kg/m³, kn = ks = 1e5 N/m, μ = 0.3,
+    /// βn = βs = 0.7, named `dust`.
+    fn default() -> Self {
+        Material {
+            name: "dust".into(),
+            density_kg_per_m3: 2770.0,
+            normal_stiffness_n_per_m: 1e5,
+            tangential_stiffness_n_per_m: 1e5,
+            friction_coefficient: 0.3,
+            normal_damping_ratio: 0.7,
+            tangential_damping_ratio: 0.7,
+        }
+    }
+}
+
 impl Material {
     /// Checks every field; the error names the field, prefixed by `material[<name>]`.
     pub fn validate(&self) -> DemResult<()> {
-        let p = |f: &str| format!("material[{}].{f}", self.name);
+        self.validate_at(&format!("material[{}]", self.name))
+    }
+
+    /// Checks every field; the error names the field, prefixed by `at` (say, a configuration
+    /// key such as `dust`).
+    pub fn validate_at(&self, at: &str) -> DemResult<()> {
+        let p = |f: &str| format!("{at}.{f}");
         require_positive(p("density_kg_per_m3"), self.density_kg_per_m3)?;
         require_positive(p("normal_stiffness_n_per_m"), self.normal_stiffness_n_per_m)?;
         require_positive(

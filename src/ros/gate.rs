@@ -8,8 +8,8 @@ use super::input::{Candidate, InputRules, Inputs, Rejection, differs};
 use super::msgs::{
     DustPrediction, Header, HeightHistogram, QuaternionStamped, Range, TwistStamped,
 };
-use crate::config::LandingConfig;
-use crate::predict::{Prediction, Touchdown};
+use crate::config::{LandingConfig, Touchdown};
+use crate::predict::Prediction;
 
 /// One input message.
 #[derive(Clone, Debug)]

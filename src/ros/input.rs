@@ -5,9 +5,8 @@ use nalgebra::{Quaternion as NQuaternion, UnitQuaternion};
 
 use super::config::{InputLimits, Thresholds, TouchdownModel};
 use super::msgs::{Quaternion, QuaternionStamped, Range, Time, TwistStamped, Vector3};
-use crate::config::TouchdownConfig;
+use crate::config::{Touchdown, TouchdownConfig};
 use crate::dem::Vec3;
-use crate::predict::Touchdown;
 
 /// The newest accepted message of each input.
 #[derive(Clone, Debug, Default)]

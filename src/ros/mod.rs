@@ -1,4 +1,6 @@
-//! The ROS 2 front end: a node over the same [`crate::predict::Predictor`] the CLI uses.
+//! The ROS 2 side that needs no DDS: the messages and their definitions, the node's
+//! configuration, its input rules and its decisions on an explicit clock. The DDS node
+//! ([`crate::node`]) and the bag replay ([`crate::bag`]) both build on it, so they decide alike.
 //!
 //! | module | what |
 //! |---|---|
@@ -7,11 +9,9 @@
 //! | [`input`] | from the latest messages to a touchdown, or a reason to refuse (pure logic) |
 //! | [`gate`] | the node's decisions on an explicit clock (shared with the bag replay) |
 //! | [`definitions`] | the `.msg` texts of every type used (bag schemas, schema checks) |
-//! | [`node`] | DDS participant, subscriptions, publications, the prediction worker |
 
 pub mod config;
 pub mod definitions;
 pub mod gate;
 pub mod input;
 pub mod msgs;
-pub mod node;

@@ -1,6 +1,6 @@
 //! The ROS 2 messages the node reads and writes, as serde structs whose field order is the
 //! `.msg` order (ROS 2's CDR serialization is the fields in order, see
-//! `../shared/reference/ros2-mcap-notes.md`). `lunar_dust_msgs` mirrors `msg/msg/*.msg`; a test
+//! `docs/ros2-mcap.md#message-payloads-cdr`). `lunar_dust_msgs` mirrors `msg/msg/*.msg`; a test
 //! decodes the Rust serialization with a decoder driven by those files, so the two cannot drift.
 
 use serde::{Deserialize, Serialize};

@@ -17,10 +17,10 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::config::{BedConfig, LandingConfig, MaterialConfig};
+use crate::config::{BedConfig, LandingConfig};
 use crate::dem::shape::{ShapeLibrary, UnitShape};
 use crate::dem::{
-    DemError, DemResult, MaterialId, TimeStep, Vec3, Wall, WallShape, World, WorldParams,
+    DemError, DemResult, Material, MaterialId, TimeStep, Vec3, Wall, WallShape, World, WorldParams,
 };
 use crate::scenario::packing::{PackingSpec, add_to_world, place};
 
@@ -40,10 +40,35 @@ struct BedKey<'a> {
     format: u32,
     gravity_mps2: f64,
     time_step_s: Option<f64>,
-    dust: &'a MaterialConfig,
+    dust: MaterialKey<'a>,
     bed: &'a BedConfig,
     disc_diameter_m: f64,
     shapes: &'a [UnitShape],
+}
+
+/// A material as the cache keys hash it: its six numbers in their declared order, without the
+/// name (a label, which shapes nothing).
+#[derive(Serialize)]
+pub(crate) struct MaterialKey<'a> {
+    density_kg_per_m3: &'a f64,
+    normal_stiffness_n_per_m: &'a f64,
+    tangential_stiffness_n_per_m: &'a f64,
+    friction_coefficient: &'a f64,
+    normal_damping_ratio: &'a f64,
+    tangential_damping_ratio: &'a f64,
+}
+
+impl<'a> From<&'a Material> for MaterialKey<'a> {
+    fn from(m: &'a Material) -> Self {
+        MaterialKey {
+            density_kg_per_m3: &m.density_kg_per_m3,
+            normal_stiffness_n_per_m: &m.normal_stiffness_n_per_m,
+            tangential_stiffness_n_per_m: &m.tangential_stiffness_n_per_m,
+            friction_coefficient: &m.friction_coefficient,
+            normal_damping_ratio: &m.normal_damping_ratio,
+            tangential_damping_ratio: &m.tangential_damping_ratio,
+        }
+    }
 }
 
 /// FNV-1a, 64 bit: a stable hash (unlike `std`'s, it does not change between builds).
@@ -179,7 +204,7 @@ pub fn fingerprint(cfg: &LandingConfig) -> DemResult<u64> {
         format: BED_FORMAT,
         gravity_mps2: cfg.gravity_mps2,
         time_step_s: cfg.numerics.time_step_s,
-        dust: &cfg.dust,
+        dust: (&cfg.dust).into(),
         bed: &BedConfig {
             shapes_file: None,
             ..cfg.bed.clone()
@@ -274,7 +299,7 @@ pub fn build(cfg: &LandingConfig, progress: &mut dyn FnMut(BedProgress)) -> DemR
     if let Some(t) = cfg.numerics.threads {
         world.set_threads(t)?;
     }
-    let dust = world.add_material(cfg.dust.material("dust"))?;
+    let dust = world.add_material(cfg.dust.clone())?;
     debug_assert_eq!(dust, DUST);
     let coarse = place(&PackingSpec {
         shapes: &coarse_shapes,

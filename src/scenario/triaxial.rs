@@ -1,7 +1,7 @@
-//! The triaxial compression test (paper-summary section 4): a cylinder of clumps inside a
-//! flexible membrane of bonded spheres that presses on it with the confining stress σ2, between
-//! two rigid platens; the bottom platen rises at constant speed and the top one measures the
-//! axial force.
+//! The triaxial compression test (Lu et al. 2011; `docs/method.md#triaxial-test`): a cylinder
+//! of clumps inside a flexible membrane of bonded spheres that presses on it with the confining
+//! stress σ2, between two rigid platens; the bottom platen rises at constant speed and the top
+//! one measures the axial force.
 //!
 //! **Preparation** (once per specimen, cached): grains are placed without overlap in layers of
 //! similar size (each layer a hexagonal lattice of cells one grain of that layer wide; the
@@ -41,10 +41,10 @@ use serde::Serialize;
 use crate::config::TriaxialConfig;
 use crate::dem::shape::UnitShape;
 use crate::dem::{
-    BodyId, BodyInit, BondParams, DemError, DemResult, MaterialId, Motion, Vec3, Wall, WallShape,
-    World, WorldParams,
+    BodyId, BodyInit, BondParams, DemError, DemResult, Material, MaterialId, Motion, Vec3, Wall,
+    WallShape, World, WorldParams,
 };
-use crate::scenario::bed::{fnv1a, load_library, pick_shapes};
+use crate::scenario::bed::{MaterialKey, fnv1a, load_library, pick_shapes};
 use crate::scenario::packing::{Placement, random_orientation};
 
 /// Bumped whenever the way a specimen is prepared changes.
@@ -208,8 +208,8 @@ struct SpecimenKey<'a> {
     format: u32,
     gravity_mps2: f64,
     specimen: &'a crate::config::triaxial::SpecimenConfig,
-    grains: &'a crate::config::MaterialConfig,
-    platen: &'a crate::config::MaterialConfig,
+    grains: MaterialKey<'a>,
+    platen: MaterialKey<'a>,
     preparation: &'a crate::config::triaxial::PreparationConfig,
     shapes: &'a [UnitShape],
     threads_independent: bool,
@@ -230,8 +230,8 @@ pub fn specimen_fingerprint(cfg: &TriaxialConfig) -> DemResult<u64> {
             shapes_file: None,
             ..cfg.specimen.clone()
         },
-        grains: &cfg.grains,
-        platen: &cfg.platen,
+        grains: (&cfg.grains).into(),
+        platen: (&cfg.platen).into(),
         preparation: &cfg.preparation,
         shapes: &shapes,
         threads_independent: true,
@@ -247,9 +247,9 @@ fn new_world(cfg: &TriaxialConfig) -> DemResult<World> {
     if cfg.threads > 0 {
         world.set_threads(cfg.threads)?;
     }
-    world.add_material(cfg.grains.material("grains"))?;
-    world.add_material(cfg.platen.material("platen"))?;
-    world.add_material(cfg.membrane.material.material("membrane"))?;
+    world.add_material(cfg.grains.clone())?;
+    world.add_material(cfg.platen.clone())?;
+    world.add_material(cfg.membrane.material.clone())?;
     Ok(world)
 }
 
@@ -398,11 +398,10 @@ pub fn compact(
     let mut world = new_world(cfg)?;
     world.set_material(
         GRAINS,
-        crate::config::MaterialConfig {
+        Material {
             friction_coefficient: cfg.preparation.compaction_friction,
             ..cfg.grains.clone()
-        }
-        .material("grains"),
+        },
     )?;
     let column_top = placed
         .iter()
@@ -796,9 +795,9 @@ pub fn run(
     if cfg.threads > 0 {
         world.set_threads(cfg.threads)?;
     }
-    world.set_material(GRAINS, cfg.grains.material("grains"))?;
-    world.set_material(MEMBRANE, cfg.membrane.material.material("membrane"))?;
-    world.set_material(PLATEN, cfg.platen.material("platen"))?;
+    world.set_material(GRAINS, cfg.grains.clone())?;
+    world.set_material(MEMBRANE, cfg.membrane.material.clone())?;
+    world.set_material(PLATEN, cfg.platen.clone())?;
     let grains = world.body_count();
     let grain_spheres = world.sphere_count();
     // The membrane replaces the mould.

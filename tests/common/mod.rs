@@ -1,7 +1,24 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
+use lunar_dust::config::Touchdown;
 use lunar_dust::dem::{Material, NormalDashpot, TimeStep, Vec3, World, WorldParams};
+
+/// The identity attitude `[w, x, y, z]`: the disc horizontal.
+pub const LEVEL: [f64; 4] = [1.0, 0.0, 0.0, 0.0];
+
+/// The paper's base touchdown: 2 m/s straight down, the disc level.
+pub fn vertical_2mps() -> Touchdown {
+    Touchdown {
+        velocity_mps: Vec3::new(0.0, 0.0, -2.0),
+        attitude_wxyz: LEVEL,
+    }
+}
+
+/// The paper's dust (2770 kg/m³, kn = ks = 1e5 N/m, μ = 0.3, βn = βs = 0.7).
+pub fn dust() -> Material {
+    Material::default()
+}
 
 /// Sphere radius of the two-body tests, m.
 pub const R: f64 = 1e-3;
@@ -53,13 +70,9 @@ pub fn settling_box(count: usize) -> World {
     let mut w = World::new(WorldParams::default()).unwrap();
     let mat = w
         .add_material(Material {
-            name: "dust".into(),
-            density_kg_per_m3: RHO,
             normal_stiffness_n_per_m: 1e3,
             tangential_stiffness_n_per_m: 1e3,
-            friction_coefficient: 0.3,
-            normal_damping_ratio: 0.7,
-            tangential_damping_ratio: 0.7,
+            ..dust()
         })
         .unwrap();
     for wall in Wall::container(Vec3::zeros(), Vec3::new(BOX, BOX, 1.0), true, mat) {

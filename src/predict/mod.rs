@@ -1,164 +1,40 @@
 //! The predictor: (touchdown velocity, attitude, configuration) → prediction of the dust the
-//! landing raises. The one entry point the command line (and later the ROS 2 node and the MCAP
-//! replay) call, so that every front end gives the same answer.
+//! landing raises. The one entry point the command line, the ROS 2 node and the bag replay
+//! call, so that every front end gives the same answer; [`sweep`] runs a grid of them.
+
+pub mod sweep;
 
 use std::sync::Arc;
 use std::time::Instant;
 
-use nalgebra::{Quaternion, UnitQuaternion};
 use serde::Serialize;
 
-use crate::config::{ConfigError, LandingConfig, TouchdownConfig};
-use crate::dem::{DemError, Motion, Vec3, World};
+pub use crate::config::Touchdown;
+use crate::config::{ConfigError, LandingConfig};
+use crate::dem::{DemError, Motion, World};
 use crate::scenario::bed::{self, BedProgress, DUST, SettledBed};
 use crate::scenario::landing;
 use crate::stats::{self, ExponentialFit, Histogram};
-
-/// A touchdown: the lander's velocity at first contact and its attitude.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Touchdown {
-    /// Velocity, world frame (z up), m/s.
-    pub velocity_mps: Vec3,
-    /// Attitude quaternion `[w, x, y, z]` (disc frame → world), as given (not yet normalised).
-    pub attitude_wxyz: [f64; 4],
-}
-
-impl Touchdown {
-    /// From speed, angle from the downward vertical and azimuth (degrees).
-    pub fn from_speed_angle(
-        speed_mps: f64,
-        angle_deg: f64,
-        azimuth_deg: f64,
-        attitude_wxyz: [f64; 4],
-    ) -> Self {
-        let (a, z) = (angle_deg.to_radians(), azimuth_deg.to_radians());
-        Touchdown {
-            velocity_mps: Vec3::new(a.sin() * z.cos(), a.sin() * z.sin(), -a.cos()) * speed_mps,
-            attitude_wxyz,
-        }
-    }
-
-    /// The touchdown a configuration describes.
-    pub fn from_config(t: &TouchdownConfig) -> Self {
-        Self::from_speed_angle(t.speed_mps, t.angle_deg, t.azimuth_deg, t.attitude_wxyz)
-    }
-
-    /// Speed, m/s.
-    pub fn speed_mps(&self) -> f64 {
-        self.velocity_mps.norm()
-    }
-
-    /// Angle of the velocity from the downward vertical, degrees.
-    pub fn angle_deg(&self) -> f64 {
-        (-self.velocity_mps.z / self.speed_mps())
-            .clamp(-1.0, 1.0)
-            .acos()
-            .to_degrees()
-    }
-
-    /// The attitude as a unit quaternion (after [`Touchdown::validate`]).
-    pub fn attitude(&self) -> UnitQuaternion<f64> {
-        let [w, x, y, z] = self.attitude_wxyz;
-        UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z))
-    }
-
-    /// Tilt of the disc from horizontal, degrees.
-    pub fn tilt_deg(&self) -> f64 {
-        self.attitude()
-            .transform_vector(&Vec3::z())
-            .z
-            .clamp(-1.0, 1.0)
-            .acos()
-            .to_degrees()
-    }
-
-    /// Refuses NaN or infinite components, a speed that is not positive or above the limit, a
-    /// velocity that does not point down, an angle or tilt beyond the limits, and a zero
-    /// quaternion; the error names the input.
-    pub fn validate(&self, limits: &TouchdownConfig) -> Result<(), ConfigError> {
-        let bad = |key: &str, value: String, req: &str| ConfigError::Invalid {
-            key: key.into(),
-            value,
-            requirement: req.into(),
-        };
-        let v = self.velocity_mps;
-        if !v.iter().all(|c| c.is_finite()) {
-            return Err(bad(
-                "touchdown.velocity_mps",
-                format!("{v:?}"),
-                "must be finite (no NaN)",
-            ));
-        }
-        let speed = v.norm();
-        if speed <= 0.0 {
-            return Err(bad(
-                "touchdown.speed_mps",
-                format!("{speed}"),
-                "must be > 0",
-            ));
-        }
-        if speed > limits.max_speed_mps {
-            return Err(bad(
-                "touchdown.speed_mps",
-                format!("{speed}"),
-                &format!(
-                    "must not exceed touchdown.max_speed_mps = {}",
-                    limits.max_speed_mps
-                ),
-            ));
-        }
-        if v.z >= 0.0 {
-            return Err(bad(
-                "touchdown.velocity_mps",
-                format!("{v:?}"),
-                "must point downwards (negative z): the lander is descending",
-            ));
-        }
-        if self.angle_deg() > limits.max_angle_deg + 1e-9 {
-            return Err(bad(
-                "touchdown.angle_deg",
-                format!("{:.3}", self.angle_deg()),
-                &format!(
-                    "must not exceed touchdown.max_angle_deg = {}",
-                    limits.max_angle_deg
-                ),
-            ));
-        }
-        let q = self.attitude_wxyz;
-        if !q.iter().all(|c| c.is_finite()) {
-            return Err(bad(
-                "touchdown.attitude_wxyz",
-                format!("{q:?}"),
-                "must be finite",
-            ));
-        }
-        let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
-        if norm < 1e-9 {
-            return Err(bad(
-                "touchdown.attitude_wxyz",
-                format!("{q:?}"),
-                "is a zero quaternion: no attitude (identity is [1, 0, 0, 0])",
-            ));
-        }
-        if self.tilt_deg() > limits.max_tilt_deg + 1e-9 {
-            return Err(bad(
-                "touchdown.attitude_wxyz",
-                format!("tilt {:.3} deg", self.tilt_deg()),
-                &format!(
-                    "tilt must not exceed touchdown.max_tilt_deg = {}",
-                    limits.max_tilt_deg
-                ),
-            ));
-        }
-        Ok(())
-    }
-}
 
 /// Overrides applied to the configuration for one prediction.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Overrides {
     /// Dust contact stiffness (normal and tangential), N/m.
     pub dust_stiffness_n_per_m: Option<f64>,
+}
+
+impl Overrides {
+    /// Refuses a stiffness that is not finite and positive, naming the key it replaces.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        match self.dust_stiffness_n_per_m {
+            Some(k) if !(k.is_finite() && k > 0.0) => Err(ConfigError::Invalid {
+                key: "dust.normal_stiffness_n_per_m".into(),
+                value: k.to_string(),
+                requirement: "must be finite and > 0".into(),
+            }),
+            _ => Ok(()),
+        }
+    }
 }
 
 /// How long each phase of a prediction took, s (wall clock).
@@ -333,16 +209,9 @@ impl Predictor {
         let start = Instant::now();
         let cfg = &self.cfg;
         touchdown.validate(&cfg.touchdown)?;
+        overrides.validate()?;
         let mut dust = cfg.dust.clone();
         if let Some(k) = overrides.dust_stiffness_n_per_m {
-            if !(k.is_finite() && k > 0.0) {
-                return Err(ConfigError::Invalid {
-                    key: "dust.normal_stiffness_n_per_m".into(),
-                    value: k.to_string(),
-                    requirement: "must be finite and > 0".into(),
-                }
-                .into());
-            }
             dust.normal_stiffness_n_per_m = k;
             dust.tangential_stiffness_n_per_m = k;
         }
@@ -364,7 +233,7 @@ impl Predictor {
         if let Some(t) = cfg.numerics.threads {
             world.set_threads(t)?;
         }
-        world.set_material(DUST, dust.material("dust"))?;
+        world.set_material(DUST, dust.clone())?;
         bed::set_rim_height(
             &mut world,
             self.bed.surface_z_m + 2.0 * cfg.bed.fine.r1_max_m,
@@ -372,7 +241,7 @@ impl Predictor {
         if cfg.numerics.sleep.enabled {
             world.sleep_all();
         }
-        let lander_mat = world.add_material(cfg.lander.material.material("lander"))?;
+        let lander_mat = world.add_material(cfg.lander.material.clone())?;
         let w = self.bed.width_m;
         let start_xy = landing::start_xy(
             w,

@@ -1,7 +1,10 @@
-//! The standard throughput benchmark ("settle", `../shared/bench/README.md`): monodisperse
+//! The standard throughput benchmark ("settle", `docs/benchmark.md`): monodisperse
 //! spheres of radius 1 mm in a 0.1 m × 0.1 m box under lunar gravity, starting at rest from the
 //! bottom N spheres of a settled bed, with the same parameters the LAMMPS deck uses. The bed is
 //! embedded in the binary, so the benchmark runs anywhere.
+
+pub mod predict;
+pub mod triaxial;
 
 use std::io::Read;
 use std::time::Instant;
@@ -14,7 +17,7 @@ use crate::dem::{
 };
 
 /// The settled bed of 100 000 spheres (`x y z` per line, metres), gzip.
-pub const BED_GZ: &[u8] = include_bytes!("../data/bench/bed100k.xyz.gz");
+pub const BED_GZ: &[u8] = include_bytes!("../../data/bench/bed100k.xyz.gz");
 
 /// Sphere radius, m.
 pub const RADIUS_M: f64 = 1.0e-3;

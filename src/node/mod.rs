@@ -1,142 +1,38 @@
-//! The ROS 2 node: subscriptions to the lander's state, a prediction worker on its own thread
+//! The ROS 2 node over DDS (ros2-client): subscriptions to the lander's state, a prediction worker on its own thread
 //! (the DEM runs on rayon inside it), publications of predictions, histograms and 1 Hz
 //! diagnostics. The tokio side only moves messages and decides when to predict, so it stays
 //! responsive while a prediction runs.
 
-use std::net::Ipv4Addr;
+mod dds;
+mod worker;
+
 use std::path::Path;
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 use futures::StreamExt;
-use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProfile};
 use tokio::sync::mpsc;
 
-use super::config::{DiscoveryRange, NodeConfig, split_topic};
-use super::definitions as defs;
-use super::gate::{Gate, Input, outcome_messages, rejection_message};
-use super::input::Candidate;
-use super::msgs::{
-    DiagnosticArray, DiagnosticStatus, DustPrediction, Header, HeightHistogram, KeyValue,
-    QuaternionStamped, Range, Time, TwistStamped,
-};
+pub use dds::participant;
+use dds::{diagnostics_qos, input_qos, latched_qos};
+use worker::{Slot, WorkerEvent, WorkerState, spawn_worker};
+
 use crate::bag::record::Recorder;
 use crate::bag::s_from_ns;
 use crate::bag::write::{OfferedQos, TopicId};
 use crate::config::LandingConfig;
-use crate::predict::{Overrides, Predictor};
+use crate::ros::config::{NodeConfig, split_topic};
+use crate::ros::definitions as defs;
+use crate::ros::gate::{Gate, Input, outcome_messages, rejection_message};
+use crate::ros::msgs::{
+    DiagnosticArray, DiagnosticStatus, DustPrediction, Header, HeightHistogram, KeyValue,
+    QuaternionStamped, Range, Time, TwistStamped,
+};
 
 /// The node's ROS name.
 pub const NODE_NAME: &str = "lunar_dust_predictor";
-
-/// Best-effort, keep last: matches both reliable and best-effort publishers.
-fn input_qos() -> QosProfile {
-    QosProfile::subscription_default()
-        .reliability(Reliability::BestEffort)
-        .history(History::KeepLast { depth: 10 })
-}
-
-/// Reliable, transient local, keep last 1: a late subscriber gets the latest.
-fn latched_qos() -> QosProfile {
-    QosProfile::publisher_default()
-        .reliability(Reliability::Reliable {
-            when_full: WhenFull::Wait(Duration::from_millis(100)),
-        })
-        .durability(Durability::TransientLocal)
-        .history(History::KeepLast { depth: 1 })
-}
-
-/// Diagnostics: reliable, volatile, keep last 10 (as ROS's diagnostic aggregator expects).
-fn diagnostics_qos() -> QosProfile {
-    QosProfile::publisher_default().history(History::KeepLast { depth: 10 })
-}
-
-/// A DDS participant on `domain`, confined as `range` says (see
-/// `../shared/reference/ros2-mcap-notes.md`).
-pub fn participant(
-    domain: u16,
-    range: DiscoveryRange,
-) -> Result<ros2_client::dds::rustdds::DomainParticipant> {
-    use ros2_client::dds::rustdds::DomainParticipantBuilder;
-    let b = DomainParticipantBuilder::new(domain);
-    let b = match range {
-        DiscoveryRange::Localhost => b.with_only_networks([Ipv4Addr::LOCALHOST]),
-        DiscoveryRange::Off => b
-            .with_only_networks([Ipv4Addr::LOCALHOST])
-            .same_host_loopback(false),
-        DiscoveryRange::Subnet => b,
-    };
-    b.build().context("creating the DDS participant")
-}
-
-/// What the worker is doing.
-#[derive(Clone, Debug, PartialEq)]
-enum WorkerState {
-    LoadingBed,
-    Idle,
-    Predicting,
-    Failed(String),
-}
-
-/// The job slot: a newer job replaces a pending one, so no stale work queues.
-#[derive(Default)]
-struct Slot {
-    job: Option<Candidate>,
-    stop: bool,
-}
-
-enum WorkerEvent {
-    State(WorkerState),
-    Done(
-        Candidate,
-        Box<Result<crate::predict::Prediction, String>>,
-        f64,
-    ),
-}
-
-fn spawn_worker(
-    cfg: LandingConfig,
-    slot: Arc<(Mutex<Slot>, Condvar)>,
-    events: mpsc::UnboundedSender<WorkerEvent>,
-) -> std::thread::JoinHandle<()> {
-    std::thread::spawn(move || {
-        let _ = events.send(WorkerEvent::State(WorkerState::LoadingBed));
-        let predictor = match Predictor::new(cfg, &mut |_| {}) {
-            Ok(p) => p,
-            Err(e) => {
-                let _ = events.send(WorkerEvent::State(WorkerState::Failed(format!(
-                    "settled bed: {e}"
-                ))));
-                return;
-            }
-        };
-        let _ = events.send(WorkerEvent::State(WorkerState::Idle));
-        loop {
-            let job = {
-                let (lock, cv) = &*slot;
-                let mut s = lock.lock().unwrap_or_else(|e| e.into_inner());
-                while s.job.is_none() && !s.stop {
-                    s = cv.wait(s).unwrap_or_else(|e| e.into_inner());
-                }
-                if s.stop {
-                    return;
-                }
-                s.job.take()
-            };
-            let Some(job) = job else { continue };
-            let _ = events.send(WorkerEvent::State(WorkerState::Predicting));
-            let t = Instant::now();
-            let r = predictor
-                .predict(&job.touchdown, &Overrides::default(), &mut |_| {})
-                .map_err(|e| e.to_string());
-            let wall = t.elapsed().as_secs_f64();
-            let _ = events.send(WorkerEvent::Done(job, Box::new(r), wall));
-            let _ = events.send(WorkerEvent::State(WorkerState::Idle));
-        }
-    })
-}
 
 /// Streams `sub` into `tx` (wrapped by `wrap`) from a task of its own, until either side ends;
 /// an undecodable message is logged and skipped.
@@ -183,7 +79,7 @@ struct Recording {
 }
 
 impl Recording {
-    fn start(path: &Path, t: &super::config::Topics) -> Result<Self> {
+    fn start(path: &Path, t: &crate::ros::config::Topics) -> Result<Self> {
         let (rec, ids) = Recorder::start(
             path,
             &[

@@ -1,0 +1,43 @@
+//! `lunar-dust node`: the ROS 2 node until SIGINT or SIGTERM.
+
+use std::path::PathBuf;
+
+use anyhow::Result;
+use clap::Args;
+
+use lunar_dust::ros::config::NodeConfig;
+
+/// Arguments of `node`.
+#[derive(Args)]
+pub struct NodeArgs {
+    /// Node configuration (YAML): topics, domain, discovery range, touchdown model,
+    /// re-prediction thresholds, maximum rate, input limits, and the landing
+    /// configuration the predictor uses.
+    #[arg(long, default_value = "config/node.yaml")]
+    pub config: PathBuf,
+    /// Override the configuration's domain id.
+    #[arg(long)]
+    pub domain_id: Option<u16>,
+    /// Record every input and output topic to this ROS 2 bag (MCAP); SIGINT/SIGTERM
+    /// finish it, and after a kill all but the last half second stays readable.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub record: Option<PathBuf>,
+}
+
+/// Runs the node on a two-thread tokio runtime (the DEM runs on its own worker thread).
+pub fn run(a: NodeArgs) -> Result<()> {
+    let mut cfg = NodeConfig::load(&a.config)?;
+    if a.domain_id.is_some() {
+        cfg.domain_id = a.domain_id;
+        cfg.validate()?;
+    }
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?;
+    rt.block_on(lunar_dust::node::run(
+        cfg,
+        a.record.as_deref(),
+        lunar_dust::node::shutdown_signal(),
+    ))
+}
