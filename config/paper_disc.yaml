@@ -1,12 +1,13 @@
-# The paper's base case (Lu et al. 2011, section 5): a 0.15 m disc of 0.02 m spheres
-# (25 000 kg/m^3, 1e6 N/m, friction 0.7) landing at 2 m/s vertically on a two-layer bed of
-# dust clumps (1e5 N/m, friction 0.3, 2770 kg/m^3, damping ratio 0.7) under the paper's
-# gravity, 1.68 m/s^2. Every key not given here takes its default (see README).
+# The paper's base case (Lu et al. 2011; docs/method.md#lander-disc): a 0.15 m disc of
+# 0.02 m spheres (25 000 kg/m^3, 1e6 N/m, friction 0.7) landing at 2 m/s vertically on a
+# two-layer bed of dust clumps (1e5 N/m, friction 0.3, 2770 kg/m^3, damping ratio 0.7) under
+# the paper's gravity, 1.68 m/s^2. Every key not given here takes its default (see
+# src/config/mod.rs).
 #
 # The paper does not give its grain sizes or bed extent. Here: fine grains of R1 4-5 mm
 # (about 1 cm across), 1.5 cm of them over 4 cm of grains three times larger, in a trough two
 # disc diameters wide: about 5 000 clumps, so that the bed settles in minutes and a
-# prediction runs in about a minute on two cores. Finer grains and a wider trough are one
+# prediction runs in a few minutes on two cores. Finer grains and a wider trough are one
 # edit away (bed.fine.r1_*, bed.width_lander_diameters) at a cost that grows with the grain
 # count and, through the time step, with the inverse 1.5th power of the grain size.
 gravity_mps2: 1.68

@@ -1,4 +1,4 @@
-# Grain templates: rigid clumps of spheres (paper-summary section 1).
+# Grain templates: rigid clumps of spheres (Lu et al. 2011; docs/method.md#clump-shapes).
 # Each template is a base sphere O (listed first) overlapped by corner spheres B_i.
 # Units are free: the engine rescales every template so that its circumscribed radius about
 # the base sphere's centre, max |c_i - c_0| + r_i, equals 1, then scales it by the grain's R1.

@@ -1,8 +1,9 @@
-# The paper's triaxial test (paper-summary section 4): the lab specimen, 39 mm x 80 mm, of the
-# four clump shapes with R1 1-2.5 mm at 2770 kg/m^3, inside a membrane of 1 mm spheres in 79
-# rings, confined at 26 kPa and sheared to 10 % axial strain. The grains are compacted with
-# friction to porosity 0.40 in a rigid mould; under the membrane at 26 kPa the porosity read
-# from the membrane's envelope is then 0.37 (measured; the paper's is about 0.35).
+# The paper's triaxial test (Lu et al. 2011; docs/method.md#triaxial-test): the lab
+# specimen, 39 mm x 80 mm, of the four clump shapes with R1 1-2.5 mm at 2770 kg/m^3, inside
+# a membrane of 1 mm spheres in 79 rings, confined at 26 kPa and sheared to 10 % axial strain.
+# The grains are compacted with friction to porosity 0.40 in a rigid mould; under the
+# membrane at 26 kPa the porosity read from the membrane's envelope is then 0.37 (measured;
+# the paper's is about 0.35).
 # Every key is shown with its default; a file need only name what it changes.
 gravity_mps2: 9.81
 specimen:

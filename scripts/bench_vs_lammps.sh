@@ -1,18 +1,20 @@
 #!/usr/bin/env bash
-# Runs `lunar-dust bench` and LAMMPS (../shared/bench/lammps_rate.sh) on the standard "settle"
-# problem back to back, alternately, ROUNDS times per case, and prints the medians and their
-# ratio, and the median and range of each round's own ratio (the two runs of a round are a
-# minute apart, so their ratio is the least disturbed by the machine's slow and fast spells).
-# Machines here are noisy: only ratios measured side by side mean much. Each run's steal (the
-# share of the machine's CPU time the hypervisor gave to other guests meanwhile, from /proc/stat)
-# is printed with it, and the summary gives the rounds in which neither run lost more than 1 %.
+# Runs `lunar-dust bench` and LAMMPS (bench/lammps_rate.sh, the deck bench/lammps/in.settle) on
+# the benchmark problem "settle" (bench/README.md) back to back, alternately, ROUNDS times per
+# case, and prints the medians and their ratio, and the median and range of each round's own
+# ratio (the two runs of a round are a minute apart, so their ratio is the least disturbed by
+# the machine's slow and fast spells).
+# Shared virtual machines are noisy: only ratios measured side by side mean much. Each run's
+# steal (the share of the machine's CPU time the hypervisor gave to other guests meanwhile,
+# from /proc/stat) is printed with it, and the summary gives the rounds in which neither run
+# lost more than 1 %.
 #   usage: scripts/bench_vs_lammps.sh [ROUNDS] [CASES...]     CASES like 50000x2 (default: 10000x1 10000x2 50000x1 50000x2)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rounds=${1:-3}; shift || true
 cases=("$@"); [ ${#cases[@]} -gt 0 ] || cases=(10000x1 10000x2 50000x1 50000x2)
-lammps=../shared/bench/lammps_rate.sh
-[ -x "$lammps" ] || { echo "needs $lammps (the shared benchmark kit)"; exit 1; }
+lammps=bench/lammps_rate.sh
+[ -f "$lammps" ] || { echo "needs $lammps (run from a full checkout)"; exit 1; }
 cargo build --release --quiet
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 # steal and total CPU ticks of the whole machine now (the 8th field of /proc/stat's cpu line).
