@@ -1,6 +1,8 @@
-//! The contact force law: linear spring–dashpot with no tension and Coulomb slip
-//! (paper-summary section 2). One self-contained function, used for sphere–sphere and
-//! sphere–wall contacts alike, so every contact obeys the same law.
+//! The contact force law: linear spring–dashpot with no tension and Coulomb slip (Lu et al.,
+//! *Three-dimensional discrete element analysis of lunar dust raised by landing*, Spacecraft
+//! Engineering 2011; the linear DEM contact of Cundall & Strack, *A discrete numerical model
+//! for granular assemblies*, Géotechnique 29(1), 1979). One self-contained function, used for
+//! sphere–sphere and sphere–wall contacts alike, so every contact obeys the same law.
 //!
 //! For a contact with unit normal `n` (pointing from the other body to this one), overlap `δ`
 //! and relative velocity `v` of this body's contact point with respect to the other's:
@@ -108,11 +110,7 @@ pub const SERIES_BELOW: f64 = 1e-6;
 /// series `1 + c/2 + 3c²/8` gives the factor to rounding ([`SERIES_BELOW`]), with one division
 /// (`1/|ξ|²`, which depends on the stored history alone, so it is ready early) and no square
 /// root on the law's longest chain of dependent operations. Lanes above the bound take the
-/// exact quotient (skipped when no lane needs it: same result). No group of four contacts
-/// needed it in the benchmark's 2 200 steps, 0.21 % of them in the small-bed landing. With
-/// this, `−1/ks` per material pair and phase 2's index checks made once per run, the pair law
-/// gave 1.06–1.08 times the sphere-steps per second at 10 000 spheres and 1.055 at 50 000
-/// (one process alternating the old and the new law in chunks of steps).
+/// exact quotient (skipped when no lane needs it: same result; groups that need it are rare).
 #[inline(always)]
 pub fn keep_length_factor<T: Real>(xi_len2: T, along: T, proj: V3<T>) -> T {
     let zero = T::splat(0.0);

@@ -1,7 +1,7 @@
 //! A tiny numeric abstraction so that the contact law is written once and evaluated either on
 //! one contact (`f64`) or on `N` contacts at a time ([`Lanes`]), which the compiler turns into
 //! vector instructions (the force pass runs 2 lanes portably, 8 with AVX2 and 4 with AVX-512VL,
-//! see `forces::touching_pairs_on`). Every operation is IEEE-exact per lane (no fused
+//! see `forces::dispatch`). Every operation is IEEE-exact per lane (no fused
 //! multiply-add, no reassociation), so a contact gives bit-identical results whichever way it
 //! is evaluated.
 

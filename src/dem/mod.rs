@@ -3,23 +3,26 @@
 //! velocity-Verlet integrator with exact-per-axis rotation.
 //!
 //! The engine knows nothing of scenarios, ROS or MCAP: it takes bodies and walls and advances
-//! them. Every concept is one small module (rapier's layout; LAMMPS' one-style-per-law):
+//! them. Every concept is one module, a folder of files by layer where it has layers (rapier's
+//! layout; LAMMPS' one-style-per-law):
 //!
 //! | module | concept |
 //! |---|---|
+//! | [`vector`] | the vector type [`Vec3`] and its small helpers (a leaf) |
+//! | [`error`] | the engine's error type and parameter checks |
 //! | [`material`] | contact materials, mixing rule |
 //! | [`shape`] | clump templates, union mass properties |
 //! | [`body`] | body and sphere arrays, motion kinds, collision groups |
 //! | [`bond`] | bonds between spheres (a flexible membrane) |
 //! | [`wall`] | planes, boxes, cylinders, prescribed motion |
 //! | [`contact`] | the force law |
-//! | [`lanes`] | one law, evaluated one or four contacts at a time |
+//! | [`lanes`] | one law, evaluated one or several contacts at a time |
 //! | [`grid`], [`neighbor`] | cell lists, Verlet lists, contact history |
-//! | [`forces`] | force passes over the lists |
-//! | [`integrate`] | translation and rotation |
-//! | [`timestep`] | stable bound and default step |
-//! | [`activity`] | sleeping and waking |
-//! | [`world`] | the step pipeline |
+//! | [`forces`] | the force pass, its fixed-order sums, phase-1 scan, law in lanes, dispatch |
+//! | [`integrate`] | translation and rotation of one body or a run of spheres |
+//! | [`timestep`] | stable bound and default step; a world's estimate and choice of its step |
+//! | [`activity`] | sleeping and waking: thresholds and a world's sleep states |
+//! | [`world`] | the world's type and building, step pipeline, body pass, re-ordering |
 //! | [`parallel`] | the thread team of a run, disjoint writes, fixed-order sums |
 //! | [`checkpoint`] | save / load with contact history |
 
@@ -38,11 +41,9 @@ pub mod neighbor;
 pub mod parallel;
 pub mod shape;
 pub mod timestep;
+pub mod vector;
 pub mod wall;
 pub mod world;
-
-/// 3-vector of f64 (SI units).
-pub type Vec3 = nalgebra::Vector3<f64>;
 
 pub use activity::SleepParams;
 pub use body::{BodyId, BodyInit, Motion};
@@ -51,6 +52,7 @@ pub use contact::NormalDashpot;
 pub use error::{DemError, DemResult};
 pub use material::{Material, MaterialId};
 pub use shape::{ClumpTemplate, ScaledClump, ShapeLibrary, UnitShape};
-pub use timestep::StepEstimate;
+pub use timestep::{StepEstimate, TimeStep};
+pub use vector::Vec3;
 pub use wall::{Wall, WallShape};
-pub use world::{Counters, TimeStep, World, WorldParams};
+pub use world::{Counters, World, WorldParams};
