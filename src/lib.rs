@@ -13,6 +13,8 @@
 //! - [`config`]: the YAML configurations, validated, and the [`config::Touchdown`] input;
 //! - [`scenario`]: the settled bed, the lander, the triaxial test;
 //! - [`stats`], [`predict`]: the levitation statistics, the predictor and the sweep;
+//! - [`study`], [`atlas`]: grids of runs planned, run in shards and merged; the prediction
+//!   atlas answered by interpolation;
 //! - [`calibrate`]: the contact law fitted to a lab triaxial curve;
 //! - [`ros`]: the ROS 2 messages and the node's rules, without DDS;
 //! - `bag` (feature `bag`): ROS 2 bags in MCAP, the recorder and the replay;
@@ -48,6 +50,7 @@
 
 #![warn(missing_docs)]
 
+pub mod atlas;
 #[cfg(feature = "bag")]
 pub mod bag;
 pub mod bench;
@@ -64,3 +67,4 @@ pub mod report;
 pub mod ros;
 pub mod scenario;
 pub mod stats;
+pub mod study;

@@ -22,6 +22,9 @@ enum Command {
     Predict(cli::predict::PredictArgs),
     /// Runs a grid of touchdowns on one settled bed and compares them.
     Sweep(cli::sweep::SweepArgs),
+    /// A prediction atlas: DEM predictions over a grid of touchdowns, run ahead of time
+    /// (locally or in Slurm shards), answered in microseconds with their uncertainty.
+    Atlas(cli::atlas::AtlasArgs),
     /// Runs the ROS 2 node: subscribes to the lander's velocity, attitude and (optional)
     /// altitude, publishes dust predictions, the histogram at peak count and diagnostics.
     /// ROS_DOMAIN_ID, ROS_AUTOMATIC_DISCOVERY_RANGE (LOCALHOST / SUBNET / OFF) and
@@ -62,6 +65,7 @@ fn main() -> std::process::ExitCode {
     let result = match Cli::parse().command {
         Command::Predict(a) => cli::predict::run(a),
         Command::Sweep(a) => cli::sweep::run(a),
+        Command::Atlas(a) => cli::atlas::run(a),
         #[cfg(feature = "node")]
         Command::Node(a) => cli::node::run(a),
         #[cfg(feature = "bag")]

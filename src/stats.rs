@@ -4,7 +4,7 @@
 //! touches neither the bed nor the lander (no contact with any sphere or wall). Its **height**
 //! is that of its lowest point above the surface.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::dem::{BodyId, Vec3, World};
 
@@ -77,7 +77,7 @@ pub fn sample(world: &World, surface_z_m: f64, exclude: BodyId, time_s: f64) -> 
 }
 
 /// Levitated count per height band.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Histogram {
     /// Time of the snapshot, s.
     pub time_s: f64,
@@ -108,7 +108,7 @@ impl Histogram {
 }
 
 /// `N(h) ≈ N0·exp(−h/H)` fitted to a histogram.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ExponentialFit {
     /// Scale height H, m (None if the counts do not decrease with height).
     pub scale_height_m: Option<f64>,

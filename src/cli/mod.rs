@@ -1,6 +1,7 @@
 //! The subcommands, one file each; `main.rs` holds the top-level parser and the dispatch.
 //! Each file defines its arguments (clap) and a `run` that calls the library and prints.
 
+pub mod atlas;
 pub mod bench;
 pub mod calibrate;
 #[cfg(feature = "node")]

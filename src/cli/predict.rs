@@ -25,6 +25,10 @@ pub struct PredictArgs {
     /// Print the prediction as JSON on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// Answer from this atlas instead of running the DEM (it must have been built from
+    /// --config): the same answer as `atlas query`, in milliseconds.
+    #[arg(long, value_name = "FILE")]
+    pub atlas: Option<PathBuf>,
     /// Also write the run as a ROS 2 bag (MCAP): the touchdown on the node's input topics
     /// and the prediction and histogram exactly as the node would publish them.
     #[cfg(feature = "bag")]
@@ -39,6 +43,9 @@ pub fn run(a: PredictArgs) -> Result<()> {
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0.0, |d| d.as_secs_f64());
     let cfg = load(&a.config)?;
+    if let Some(file) = &a.atlas {
+        return from_atlas(&a, file, &cfg);
+    }
     let td = a.touchdown.touchdown(&cfg)?;
     td.validate(&cfg.touchdown)?;
     let mut bars = Bars::new(false);
@@ -64,6 +71,37 @@ pub fn run(a: PredictArgs) -> Result<()> {
         let node = lunar_dust::ros::config::NodeConfig::default();
         lunar_dust::bag::record::write_offline(&path, &node.topics, &node.frame_id, &td, &p, t0_s)?;
         eprintln!("recorded {}", path.display());
+    }
+    Ok(())
+}
+
+/// `predict --atlas`: the atlas's answer, after checking it was built from `--config`.
+fn from_atlas(
+    a: &PredictArgs,
+    file: &std::path::Path,
+    cfg: &lunar_dust::config::LandingConfig,
+) -> Result<()> {
+    #[cfg(feature = "bag")]
+    if a.record.is_some() {
+        anyhow::bail!("--record records a DEM run; it does not combine with --atlas");
+    }
+    let atlas = lunar_dust::atlas::Atlas::load(file)?;
+    atlas
+        .check_config(cfg, &a.config.display().to_string())
+        .with_context(|| format!("atlas {}", file.display()))?;
+    let v = super::atlas::answer(&atlas, cfg, &a.touchdown)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        print!("{}", super::atlas::summary(&v));
+    }
+    if let Some(dir) = &a.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        super::write_file(
+            &dir.join("prediction.json"),
+            &serde_json::to_string_pretty(&v)?,
+        )?;
+        eprintln!("wrote {}", dir.display());
     }
     Ok(())
 }

@@ -7,7 +7,7 @@ pub mod sweep;
 use std::sync::Arc;
 use std::time::Instant;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 pub use crate::config::Touchdown;
 use crate::config::{ConfigError, LandingConfig};
@@ -38,7 +38,7 @@ impl Overrides {
 }
 
 /// How long each phase of a prediction took, s (wall clock).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PhaseTimes {
     /// Loading (or building) the settled bed.
     pub bed_s: f64,
@@ -54,7 +54,7 @@ pub struct PhaseTimes {
 
 /// The prediction. Top-level keys follow the `DustPrediction` message where they overlap; the
 /// others name their units.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Prediction {
     /// Highest height reached by a levitated grain (its lowest point above the surface), m.
     pub max_height_m: f64,

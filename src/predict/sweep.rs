@@ -1,9 +1,7 @@
 //! A sweep: a grid of touchdowns (speed × angle from vertical × dust stiffness) predicted on
 //! one settled bed, several cases at a time, each on its share of the cores.
 //!
-//! Cases run side by side rather than one after another on all cores because a single
-//! landing keeps two threads only partly busy (its contact pass is short); the answers do not
-//! depend on the split, since the engine is bit-identical at any thread count.
+//! The cases share the cores as [`crate::study::sweep_schedule`] says.
 
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -60,12 +58,7 @@ pub fn grid(
     Ok(cases)
 }
 
-/// How many cases run at once and how many threads each gets: `jobs` (default: one per core)
-/// clamped to the number of cases, and the cores shared out among them (at least one each).
-pub fn schedule(cases: usize, jobs: Option<usize>, cores: usize) -> (usize, usize) {
-    let jobs = jobs.unwrap_or(cores).clamp(1, cases.max(1));
-    (jobs, (cores / jobs).max(1))
-}
+pub use crate::study::sweep_schedule as schedule;
 
 /// Runs `cases` on `predictor`, `jobs` at a time (each job takes the next case when it is
 /// free), and returns the predictions in case order. `done` is called after each case with
