@@ -6,6 +6,9 @@ angle_deg: [0, 15, 30]                 # velocity from the downward vertical, de
 tilt_deg: [0]                          # disc tilt from horizontal, degrees: level only
 tilt_azimuth_deg: [0]                  # tilt azimuth relative to the velocity's, degrees
 bed_seeds: [1, 2, 3]                   # realizations: one settled bed per seed
-# A query within this much of an axis's range is answered at its edge.
+# A query within this much of an axis's range is answered at its edge: half the node's default
+# re-prediction thresholds (0.1 m/s, 2 deg), within which it treats touchdowns as the same.
 tolerance:
+  speed_mps: 0.05
+  angle_deg: 1.0
   tilt_deg: 1.0

@@ -194,6 +194,17 @@ fn between_nodes_a_multilinear_output_is_interpolated_exactly() {
 }
 
 #[test]
+fn the_committed_tiny_atlas_is_what_these_commands_build() {
+    // The node and replay tests use tests/data/atlas_tiny.atlas; it must be this build.
+    let (_, file) = reference();
+    assert!(
+        std::fs::read(file).unwrap()
+            == std::fs::read(root().join("tests/data/atlas_tiny.atlas")).unwrap(),
+        "tests/data/atlas_tiny.atlas is stale: rebuild it with `lunar-dust atlas plan --config {CONFIG} --grid {GRID} --out DIR`, `atlas run DIR`, `atlas merge DIR --out tests/data/atlas_tiny.atlas`"
+    );
+}
+
+#[test]
 fn shards_and_a_killed_run_resumed_give_the_same_bytes() {
     let (_, file) = reference();
     let want = std::fs::read(file).unwrap();

@@ -52,6 +52,19 @@ fn payloads(bag: &Bag, topic: &str) -> Vec<Vec<u8>> {
         .collect()
 }
 
+/// The predictions on `topic`, their wall times zeroed (the one field that depends on the
+/// machine's speed), re-encoded.
+fn predictions_but_wall_times(bag: &Bag, topic: &str) -> Vec<Vec<u8>> {
+    bag.payloads(topic)
+        .into_iter()
+        .map(|p| {
+            let mut m: DustPrediction = cdr::decode(p).unwrap();
+            m.wall_time_s = 0.0;
+            cdr::encode(&m).unwrap()
+        })
+        .collect()
+}
+
 fn header(t_s: f64) -> Header {
     Header {
         stamp: Time::from_secs_f64(t_s),
@@ -245,12 +258,13 @@ fn a_replay_is_deterministic_decodes_in_python_and_is_the_predictor_s_answer() {
     let plan = ReplayPlan::open(Path::new(input), &cfg, &[]).unwrap();
     let report = plan.run(&b, &predictor, &mut |_| {}).unwrap();
     let (ra, rb) = (Bag::open(&a).unwrap(), Bag::open(&b).unwrap());
-    let (pa, pb) = (
-        payloads(&ra, "/dust/prediction"),
-        payloads(&rb, "/dust/prediction"),
-    );
+    let pa = payloads(&ra, "/dust/prediction");
     assert!(pa.len() >= 3, "{} predictions", pa.len());
-    assert_eq!(pa, pb, "two replays published different predictions");
+    assert_eq!(
+        predictions_but_wall_times(&ra, "/dust/prediction"),
+        predictions_but_wall_times(&rb, "/dust/prediction"),
+        "two replays published different predictions"
+    );
     assert_eq!(
         payloads(&ra, "/dust/height_histogram"),
         payloads(&rb, "/dust/height_histogram")
@@ -593,8 +607,116 @@ fn predict_record_writes_the_node_s_topics_and_python_reads_them() {
         .unwrap();
     let ok: Vec<_> = r.predictions().collect();
     assert_eq!(ok.len(), 1);
+    let mut replayed = ok[0].message.clone();
+    replayed.wall_time_s = 0.0;
     assert_eq!(
-        cdr::encode(&ok[0].message).unwrap(),
-        payloads(&Bag::open(&rec).unwrap(), "/dust/prediction")[0]
+        cdr::encode(&replayed).unwrap(),
+        predictions_but_wall_times(&Bag::open(&rec).unwrap(), "/dust/prediction")[0]
+    );
+}
+
+#[test]
+fn a_replay_over_an_atlas_answers_from_it_and_refines_where_the_node_had_time() {
+    let atlas_file = Path::new("tests/data/atlas_tiny.atlas");
+    let mut cfg = NodeConfig::load(Path::new(REPLAY_CFG)).unwrap();
+    cfg.atlas = Some(atlas_file.to_path_buf());
+    cfg.refine_with_dem = false;
+    let predictor = tiny_predictor();
+    let atlas = lunar_dust::atlas::Atlas::load(atlas_file).unwrap();
+    // The 3 m/s descent eases from 2 m/s to 1 m/s, then falls to 3 m/s: in and out of the tiny
+    // atlas's speeds (1.5 to 2.5 m/s).
+    let input = Path::new("bags/descent-vertical-3mps.mcap");
+    let run = |cfg: &NodeConfig, dem_s: Option<f64>, out: &str| {
+        let mut plan = ReplayPlan::open(input, cfg, &[]).unwrap();
+        plan.options.dem_duration_s = dem_s;
+        plan.run(&tmp(out), &predictor, &mut |_| {}).unwrap()
+    };
+    let r = run(&cfg, None, "atlas-replay.mcap");
+    let ok: Vec<_> = r.predictions().collect();
+    let from_atlas: Vec<_> = ok
+        .iter()
+        .filter(|row| row.message.source == DustPrediction::SOURCE_ATLAS)
+        .collect();
+    let from_dem: Vec<_> = ok
+        .iter()
+        .filter(|row| row.message.source == DustPrediction::SOURCE_DEM)
+        .collect();
+    assert!(!from_atlas.is_empty(), "no atlas answer");
+    // Outside the atlas the DEM answers, saying why.
+    assert!(!from_dem.is_empty(), "no DEM answer outside the atlas");
+    for row in &from_dem {
+        assert!(
+            row.message.message.contains("outside the atlas"),
+            "{}",
+            row.message.message
+        );
+        let v = &row.message.touchdown_velocity;
+        assert!(
+            v.z.abs() < 1.5 || v.z.abs() > 2.5,
+            "{v:?} is inside the atlas"
+        );
+    }
+    // Each atlas answer is the atlas's, for the touchdown the node's rules chose.
+    let landing = predictor.config();
+    for row in &from_atlas {
+        let m = &row.message;
+        let td = Touchdown {
+            velocity_mps: [
+                m.touchdown_velocity.x,
+                m.touchdown_velocity.y,
+                m.touchdown_velocity.z,
+            ]
+            .into(),
+            attitude_wxyz: [m.attitude.w, m.attitude.x, m.attitude.y, m.attitude.z],
+        };
+        let a = atlas
+            .answer_touchdown(landing, &td, &Overrides::default())
+            .unwrap();
+        let k = |key: &str| atlas.scalar_index(key).unwrap();
+        assert_eq!(m.max_height_m, a.mean[k("max_height_m")]);
+        assert_eq!(
+            m.peak_levitated_count,
+            a.mean[k("peak_levitated_count")].round() as u32
+        );
+        assert_eq!(
+            m.cloud_top_at_peak_m_stddev,
+            a.stddev(k("cloud_top_at_peak_m"))
+        );
+    }
+    // With refinement, each atlas answer is followed by the DEM's when the node had time for
+    // it: 0.2 s later here; a DEM that takes longer than the recording publishes nothing.
+    cfg.refine_with_dem = true;
+    let quick = run(&cfg, Some(0.2), "atlas-refined.mcap");
+    let refined: Vec<_> = quick
+        .predictions()
+        .filter(|row| row.message.message.contains("refined by the DEM"))
+        .collect();
+    assert!(!refined.is_empty(), "no refinement published");
+    for d in &refined {
+        let a = quick
+            .predictions()
+            .find(|row| {
+                row.message.source == DustPrediction::SOURCE_ATLAS
+                    && row.message.header.stamp == d.message.header.stamp
+            })
+            .expect("a refinement follows an atlas answer for the same input");
+        assert!(
+            (d.bag_time_s - a.bag_time_s - 0.2).abs() < 1e-6,
+            "{} vs {}",
+            d.bag_time_s,
+            a.bag_time_s
+        );
+        assert_eq!(d.message.source, DustPrediction::SOURCE_DEM);
+    }
+    let slow = run(&cfg, Some(1e6), "atlas-slow.mcap");
+    assert!(
+        slow.predictions()
+            .all(|row| !row.message.message.contains("refined"))
+    );
+    assert_eq!(
+        slow.predictions()
+            .filter(|row| row.message.source == DustPrediction::SOURCE_ATLAS)
+            .count(),
+        from_atlas.len()
     );
 }

@@ -64,13 +64,15 @@ fn payloads(bag: &Bag, topic: &str) -> Vec<Vec<u8>> {
         .collect()
 }
 
+/// The messages of `raw` whose status is (or, with `ok` false, is not) OK, re-encoded with
+/// their wall times zeroed (the one field that depends on the machine's speed).
 fn statuses(raw: &[Vec<u8>], ok: bool) -> Vec<Vec<u8>> {
     raw.iter()
-        .filter(|d| {
-            let m: DustPrediction = cdr::decode(d).unwrap();
-            (m.status == DustPrediction::STATUS_OK) == ok
+        .filter_map(|d| {
+            let mut m: DustPrediction = cdr::decode(d).unwrap();
+            m.wall_time_s = 0.0;
+            ((m.status == DustPrediction::STATUS_OK) == ok).then(|| cdr::encode(&m).unwrap())
         })
-        .cloned()
         .collect()
 }
 

@@ -86,6 +86,24 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
     assert_eq!(ok["touchdown_velocity"]["x"].as_f64().unwrap(), 0.5);
     assert_eq!(ok["attitude"]["w"].as_f64().unwrap(), 1.0);
     assert_eq!(ok["header"]["frame_id"], "surface");
+    // Version 2 of the contract: the fields after `snapshots` decode in a third-party peer.
+    assert_eq!(
+        ok["grains_total"].as_u64().unwrap() as usize,
+        direct.grains_total
+    );
+    assert_eq!(
+        ok["cloud_top_at_peak_m"].as_f64().unwrap(),
+        direct.cloud_top_at_peak_m
+    );
+    assert_eq!(ok["flight_time_s"].as_f64().unwrap(), direct.flight_time_s);
+    assert_eq!(
+        ok["cloud_top_series_m"].as_array().unwrap().len(),
+        direct.cloud_top_series_m.len()
+    );
+    assert!(ok["wall_time_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(ok["source"], 0, "a DEM answer");
+    // NaN (no spread measured for one DEM run) arrives as null in the peer's JSON.
+    assert!(ok["cloud_top_at_peak_m_stddev"].is_null(), "{ok}");
     // The stamp is that of the newest input used: within the peer's publishing window.
     let stamp = ok["header"]["stamp"]["sec"].as_f64().unwrap()
         + 1e-9 * ok["header"]["stamp"]["nanosec"].as_f64().unwrap();

@@ -168,6 +168,7 @@ fn header() -> Header {
 #[test]
 fn lunar_dust_messages_match_their_msg_files() {
     let hist = |t: f64| HeightHistogram {
+        header: header(),
         time_s: t,
         bin_edges_m: vec![0.0, 0.01, 0.02, 0.03],
         counts: vec![40, 7, 1],
@@ -197,6 +198,16 @@ fn lunar_dust_messages_match_their_msg_files() {
         max_height_series_m: vec![0.001, 0.004, 0.009],
         mean_vz_mps: vec![0.3, 0.5, 0.45],
         snapshots: vec![hist(0.05), hist(0.164)],
+        grains_total: 5177,
+        wall_time_s: 0.0004,
+        cloud_top_at_peak_m: 0.079,
+        cloud_top_series_m: vec![0.002, 0.011, 0.03],
+        flight_time_s: 0.87,
+        source: DustPrediction::SOURCE_ATLAS,
+        max_height_m_stddev: 0.2,
+        peak_levitated_count_stddev: 31.5,
+        scale_height_m_stddev: 0.004,
+        cloud_top_at_peak_m_stddev: 0.009,
     };
     round_trip(&p, "lunar_dust_msgs/DustPrediction");
     round_trip(&hist(0.1), "lunar_dust_msgs/HeightHistogram");
@@ -284,4 +295,54 @@ fn the_msg_parser_sees_every_field_and_skips_constants() {
             ("p/HeightHistogram", false, "h")
         ]
     );
+}
+
+/// The fields (type and name, in order) of each of our messages as the written contract
+/// (`msg/README.md`) gives them.
+fn contract() -> HashMap<String, Vec<(String, String)>> {
+    let text =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/msg/README.md")).unwrap();
+    let mut out = HashMap::new();
+    let mut current: Option<(String, Vec<(String, String)>)> = None;
+    for line in text.lines() {
+        if let Some(name) = line.strip_prefix("```msg ") {
+            current = Some((name.trim().to_string(), Vec::new()));
+        } else if line.starts_with("```") {
+            if let Some((n, f)) = current.take() {
+                out.insert(n, f);
+            }
+        } else if let Some((_, f)) = current.as_mut() {
+            let mut w = line.split_whitespace();
+            if let (Some(ty), Some(name)) = (w.next(), w.next()) {
+                f.push((ty.to_string(), name.to_string()));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn the_msg_files_are_the_written_contract() {
+    let contract = contract();
+    for name in ["DustPrediction", "HeightHistogram"] {
+        let want = contract
+            .get(name)
+            .unwrap_or_else(|| panic!("msg/README.md has no contract for {name}"));
+        let text =
+            std::fs::read_to_string(format!("{}/msg/msg/{name}.msg", env!("CARGO_MANIFEST_DIR")))
+                .unwrap();
+        let got: Vec<(String, String)> = text
+            .lines()
+            .map(|l| l.split('#').next().unwrap().trim())
+            .filter(|l| !l.is_empty())
+            .map(|l| {
+                let mut w = l.split_whitespace();
+                (w.next().unwrap().to_string(), w.next().unwrap().to_string())
+            })
+            .collect();
+        assert_eq!(
+            &got, want,
+            "msg/msg/{name}.msg differs from the contract in msg/README.md"
+        );
+    }
 }

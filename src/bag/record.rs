@@ -200,7 +200,11 @@ pub fn write_offline(
         velocity,
         attitude,
     };
-    let (msg, h) = crate::ros::gate::outcome_messages(&job, &Ok(prediction.clone()), frame_id);
+    let (msg, h) = crate::ros::gate::outcome_messages(
+        &job,
+        &crate::ros::gate::Outcome::dem(Ok(prediction.clone()), String::new()),
+        frame_id,
+    );
     let t1_ns = super::ns_from_s(t0_s + prediction.wall_time_s);
     w.write_msg(pred, t1_ns, &msg)?;
     if let Some(h) = h {

@@ -18,9 +18,10 @@ use super::{BagError, cdr, ns_from_s, s_from_ns};
 use crate::predict::{Overrides, Prediction, Predictor};
 use crate::ros::config::{NodeConfig, TouchdownModel};
 use crate::ros::definitions as defs;
-use crate::ros::gate::{Gate, Input, outcome_messages, rejection_message};
+use crate::ros::gate::{AtlasPath, Gate, Input, Outcome, outcome_messages, rejection_message};
+use crate::ros::input::Candidate;
 use crate::ros::msgs::{
-    DustPrediction, QuaternionStamped, Range, RangeWithoutVariance, TwistStamped,
+    DustPrediction, HeightHistogram, QuaternionStamped, Range, RangeWithoutVariance, TwistStamped,
 };
 
 /// `/old=/new`: the bag's `/old` is read as the node's `/new`.
@@ -94,10 +95,126 @@ pub struct ReplayReport {
     pub wall_s: f64,
 }
 
+/// How the replay models what the node's clock does not record.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ReplayOptions {
+    /// With an atlas and DEM refinement: how long a DEM run takes on the node, s (default:
+    /// as long as it takes in the replay). A run that would end after the bag's last message
+    /// is not published (the node had no time for it), and with this set is not even run.
+    pub dem_duration_s: Option<f64>,
+}
+
+/// The messages the replay writes, and its rows.
+struct Writes<'a> {
+    out: &'a mut BagWriter,
+    pred_id: TopicId,
+    hist_id: TopicId,
+    rows: &'a mut Vec<ReplayRow>,
+}
+
+impl Writes<'_> {
+    fn write(
+        &mut self,
+        msg: &DustPrediction,
+        hist: Option<&HeightHistogram>,
+        t_s: f64,
+        bag_time_s: f64,
+        prediction: Option<Prediction>,
+    ) -> Result<(), BagError> {
+        let t_ns = ns_from_s(t_s);
+        self.out.write_msg(self.pred_id, t_ns, msg)?;
+        if let Some(h) = hist {
+            self.out.write_msg(self.hist_id, t_ns, h)?;
+        }
+        self.rows.push(ReplayRow {
+            bag_time_s,
+            message: msg.clone(),
+            prediction,
+        });
+        Ok(())
+    }
+}
+
+/// A DEM run of the modelled worker.
+struct DemRun {
+    job: (Candidate, String),
+    result: Result<Prediction, String>,
+    done_s: f64,
+}
+
+/// The node's DEM worker on the bag's clock: one run at a time; a newer job replaces a
+/// pending one.
+#[derive(Default)]
+struct DemModel {
+    running: Option<DemRun>,
+    pending: Option<(Candidate, String)>,
+}
+
+impl DemModel {
+    #[allow(clippy::too_many_arguments)]
+    fn submit(
+        &mut self,
+        job: (Candidate, String),
+        now_s: f64,
+        predictor: &Predictor,
+        options: &ReplayOptions,
+        t_end_s: f64,
+        progress: &mut dyn FnMut(ReplayProgress),
+        bag_time: &dyn Fn(f64) -> f64,
+    ) {
+        if self.running.is_some() {
+            self.pending = Some(job);
+        } else {
+            self.start(job, now_s, predictor, options, t_end_s, progress, bag_time);
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn start(
+        &mut self,
+        job: (Candidate, String),
+        now_s: f64,
+        predictor: &Predictor,
+        options: &ReplayOptions,
+        t_end_s: f64,
+        progress: &mut dyn FnMut(ReplayProgress),
+        bag_time: &dyn Fn(f64) -> f64,
+    ) {
+        if let Some(d) = options.dem_duration_s {
+            if now_s + d > t_end_s {
+                // The node would not finish it within the recording: nothing to run.
+                self.running = Some(DemRun {
+                    job,
+                    result: Err("not finished within the recording".into()),
+                    done_s: now_s + d,
+                });
+                return;
+            }
+        }
+        progress(ReplayProgress::Predicting {
+            bag_time_s: bag_time(now_s),
+        });
+        let t = Instant::now();
+        let result = predictor
+            .predict(&job.0.touchdown, &Overrides::default(), &mut |_| {})
+            .map_err(|e| e.to_string());
+        let d = options
+            .dem_duration_s
+            .unwrap_or_else(|| t.elapsed().as_secs_f64());
+        self.running = Some(DemRun {
+            job,
+            result,
+            done_s: now_s + d,
+        });
+    }
+}
+
 /// A bag checked and ready to replay.
 pub struct ReplayPlan {
     bag: Bag,
     cfg: NodeConfig,
+    /// How what the clock does not record is modelled.
+    pub options: ReplayOptions,
     /// Bag topic index -> role and node name.
     roles: Vec<Option<(Role, String)>>,
 }
@@ -194,6 +311,7 @@ impl ReplayPlan {
         Ok(ReplayPlan {
             bag,
             cfg: cfg.clone(),
+            options: ReplayOptions::default(),
             roles,
         })
     }
@@ -279,41 +397,125 @@ impl ReplayPlan {
         let bag_time = |t_s: f64| t_s - s_from_ns(t0_ns);
         let mut rows = Vec::new();
 
-        let run_due = |gate: &mut Gate,
-                       until_s: f64,
-                       out: &mut BagWriter,
-                       rows: &mut Vec<ReplayRow>,
-                       progress: &mut dyn FnMut(ReplayProgress)|
+        let atlas = match &cfg.atlas {
+            Some(path) => Some(
+                AtlasPath::load(
+                    path,
+                    predictor.config(),
+                    &cfg.predictor_config.display().to_string(),
+                )
+                .map_err(BagError::Other)?,
+            ),
+            None => None,
+        };
+        let t_end_s = s_from_ns(t_end_ns);
+        let mut dem = DemModel::default();
+        let mut writes = Writes {
+            out: &mut out,
+            pred_id,
+            hist_id,
+            rows: &mut rows,
+        };
+        let mut run_due = |gate: &mut Gate,
+                           until_s: f64,
+                           writes: &mut Writes,
+                           progress: &mut dyn FnMut(ReplayProgress)|
          -> Result<(), BagError> {
-            while let Some(due) = gate.due_s().filter(|&d| d <= until_s) {
-                let Some(job) = gate.start(due) else { break };
-                progress(ReplayProgress::Predicting {
-                    bag_time_s: bag_time(due),
-                });
-                let result = predictor
-                    .predict(&job.touchdown, &Overrides::default(), &mut |_| {})
-                    .map_err(|e| e.to_string());
-                let (msg, hist) = outcome_messages(&job, &result, &cfg.frame_id);
-                let t_ns = ns_from_s(due);
-                out.write_msg(pred_id, t_ns, &msg)?;
-                if let Some(h) = &hist {
-                    out.write_msg(hist_id, t_ns, h)?;
+            loop {
+                let due = gate.due_s().filter(|&d| d <= until_s);
+                let done = dem
+                    .running
+                    .as_ref()
+                    .map(|r| r.done_s)
+                    .filter(|&d| d <= until_s);
+                match (due, done) {
+                    (None, None) => return Ok(()),
+                    // A DEM run ends: published unless superseded; the next pending one starts.
+                    (due, Some(t)) if due.is_none_or(|d| t <= d) => {
+                        let r = dem.running.take().expect("running");
+                        if r.done_s <= t_end_s
+                            && !(atlas.is_some() && gate.superseded(&r.job.0.touchdown))
+                        {
+                            let (msg, hist) = outcome_messages(
+                                &r.job.0,
+                                &Outcome::dem(r.result.clone(), r.job.1.clone()),
+                                &cfg.frame_id,
+                            );
+                            writes.write(&msg, hist.as_ref(), t, bag_time(t), r.result.ok())?;
+                        }
+                        if let Some(job) = dem.pending.take() {
+                            dem.start(
+                                job,
+                                t,
+                                predictor,
+                                &self.options,
+                                t_end_s,
+                                progress,
+                                &bag_time,
+                            );
+                        }
+                    }
+                    (Some(d), _) => {
+                        let Some(job) = gate.start(d) else {
+                            return Ok(());
+                        };
+                        match atlas.as_ref().map(|a| a.answer(&job)) {
+                            Some(Ok(outcome)) => {
+                                let (msg, hist) = outcome_messages(&job, &outcome, &cfg.frame_id);
+                                writes.write(
+                                    &msg,
+                                    hist.as_ref(),
+                                    d,
+                                    bag_time(d),
+                                    outcome.prediction.ok(),
+                                )?;
+                                if cfg.refine_with_dem {
+                                    dem.submit(
+                                        (job, "refined by the DEM".into()),
+                                        d,
+                                        predictor,
+                                        &self.options,
+                                        t_end_s,
+                                        progress,
+                                        &bag_time,
+                                    );
+                                }
+                            }
+                            // Outside the atlas, or without one, the replay runs the due
+                            // prediction at once, at the time the node would have started it.
+                            other => {
+                                let note = match other {
+                                    Some(Err(why)) => format!("{why}: answered by the DEM"),
+                                    _ => String::new(),
+                                };
+                                progress(ReplayProgress::Predicting {
+                                    bag_time_s: bag_time(d),
+                                });
+                                let result = predictor
+                                    .predict(&job.touchdown, &Overrides::default(), &mut |_| {})
+                                    .map_err(|e| e.to_string());
+                                let (msg, hist) = outcome_messages(
+                                    &job,
+                                    &Outcome::dem(result.clone(), note),
+                                    &cfg.frame_id,
+                                );
+                                writes.write(&msg, hist.as_ref(), d, bag_time(d), result.ok())?;
+                            }
+                        }
+                    }
+                    (None, Some(_)) => unreachable!("handled above"),
                 }
-                rows.push(ReplayRow {
-                    bag_time_s: bag_time(due),
-                    message: msg,
-                    prediction: result.ok(),
-                });
             }
-            Ok(())
         };
 
         let total = used.len();
         for (k, &(m, role)) in used.iter().enumerate() {
             let now_s = s_from_ns(m.log_time_ns);
-            run_due(&mut gate, now_s, &mut out, &mut rows, progress)?;
+            run_due(&mut gate, now_s, &mut writes, progress)?;
             if let Some(id) = out_ids[m.topic] {
-                out.write(id, m.log_time_ns, m.publish_time_ns, &m.data)?;
+                writes
+                    .out
+                    .write(id, m.log_time_ns, m.publish_time_ns, &m.data)?;
             }
             let info = &mut inputs[input_of[m.topic]];
             info.messages += 1;
@@ -332,12 +534,7 @@ impl ReplayPlan {
                 Ok(input) => {
                     if let Some(r) = gate.receive(input, now_s) {
                         let msg = rejection_message(&r, &cfg.frame_id);
-                        out.write_msg(pred_id, m.log_time_ns, &msg)?;
-                        rows.push(ReplayRow {
-                            bag_time_s: bag_time(now_s),
-                            message: msg,
-                            prediction: None,
-                        });
+                        writes.write(&msg, None, now_s, bag_time(now_s), None)?;
                     }
                 }
                 Err(e) => {
@@ -351,7 +548,7 @@ impl ReplayPlan {
             }
         }
         // What was still pending when the bag ended starts when the node would have run it.
-        run_due(&mut gate, f64::INFINITY, &mut out, &mut rows, progress)?;
+        run_due(&mut gate, f64::INFINITY, &mut writes, progress)?;
         out.finish()?;
 
         let skipped_topics = self

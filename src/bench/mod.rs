@@ -3,6 +3,7 @@
 //! bottom N spheres of a settled bed, with the same parameters the LAMMPS deck uses. The bed is
 //! embedded in the binary, so the benchmark runs anywhere.
 
+pub mod atlas;
 pub mod predict;
 pub mod triaxial;
 

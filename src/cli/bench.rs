@@ -59,10 +59,35 @@ pub struct BenchArgs {
     /// Steps per chunk with --scaling.
     #[arg(long, default_value_t = 100)]
     pub chunk: u64,
+    /// Time queries of this atlas instead: random touchdowns inside its grid, each answered
+    /// as `atlas query --json` answers it (interpolation and the JSON answer).
+    #[arg(long, value_name = "FILE")]
+    pub atlas: Option<PathBuf>,
+    /// Queries timed with --atlas.
+    #[arg(long, default_value_t = 10_000)]
+    pub queries: usize,
 }
 
 /// Runs `bench`.
 pub fn run(a: BenchArgs) -> Result<()> {
+    if let Some(file) = &a.atlas {
+        let r = bench::atlas::time_queries(file, a.queries)?;
+        if a.json {
+            println!("{}", serde_json::to_string_pretty(&r)?);
+        } else {
+            println!(
+                "atlas {}: load {:.2} ms; {} queries: interpolation {:.1} µs median ({:.1} µs 99th percentile), with the JSON answer {:.1} µs median ({:.1} µs 99th percentile)",
+                file.display(),
+                1e3 * r.load_s,
+                r.queries,
+                1e6 * r.interpolate_s_p50,
+                1e6 * r.interpolate_s_p99,
+                1e6 * r.answer_s_p50,
+                1e6 * r.answer_s_p99
+            );
+        }
+        return Ok(());
+    }
     if a.triaxial {
         return triaxial(&a.triaxial_config, a.json);
     }

@@ -36,6 +36,11 @@ pub struct ReplayArgs {
     /// Print the report as JSON on stdout instead of the table.
     #[arg(long)]
     pub json: bool,
+    /// With an atlas and DEM refinement: how long a DEM run takes on the node, s (default: as
+    /// long as it takes here). A refinement the node would not have finished within the
+    /// recording is not published, and with this set not even run.
+    #[arg(long, value_name = "S")]
+    pub dem_duration_s: Option<f64>,
 }
 
 /// Runs `replay`: checks the bag, loads the predictor, replays with a progress bar, prints the
@@ -58,7 +63,13 @@ pub fn run(a: ReplayArgs) -> Result<()> {
         );
     }
     // The bag is checked before the (possibly long) bed load.
-    let plan = ReplayPlan::open(&a.input, &cfg, &remap)?;
+    let mut plan = ReplayPlan::open(&a.input, &cfg, &remap)?;
+    if let Some(d) = a.dem_duration_s {
+        if !(d.is_finite() && d >= 0.0) {
+            bail!("--dem-duration-s {d}: must be finite and >= 0");
+        }
+        plan.options.dem_duration_s = Some(d);
+    }
     if let Some(d) = plan.damage() {
         eprintln!(
             "warning: {}: {d}; replaying what precedes",

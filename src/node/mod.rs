@@ -17,7 +17,7 @@ use tokio::sync::mpsc;
 
 pub use dds::participant;
 use dds::{diagnostics_qos, input_qos, latched_qos};
-use worker::{Slot, WorkerEvent, WorkerState, spawn_worker};
+use worker::{Job, Slot, WorkerEvent, WorkerState, spawn_worker};
 
 use crate::bag::record::Recorder;
 use crate::bag::s_from_ns;
@@ -25,7 +25,7 @@ use crate::bag::write::{OfferedQos, TopicId};
 use crate::config::LandingConfig;
 use crate::ros::config::{NodeConfig, split_topic};
 use crate::ros::definitions as defs;
-use crate::ros::gate::{Gate, Input, outcome_messages, rejection_message};
+use crate::ros::gate::{AtlasPath, Gate, Input, Outcome, outcome_messages, rejection_message};
 use crate::ros::msgs::{
     DiagnosticArray, DiagnosticStatus, DustPrediction, Header, HeightHistogram, KeyValue,
     QuaternionStamped, Range, Time, TwistStamped,
@@ -63,6 +63,8 @@ fn forward<M>(
 #[derive(Default)]
 struct Stats {
     predictions: u64,
+    atlas_answers: u64,
+    superseded: u64,
     last_input: Option<Instant>,
     last_prediction_wall_s: Option<f64>,
 }
@@ -203,39 +205,87 @@ pub async fn run(
     forward(alt_sub, "altitude", Input::Altitude, in_tx);
 
     let mut gate = Gate::new(&cfg, &landing);
+    // The atlas answers at once; a bad one leaves the node on the DEM path, saying why.
+    let mut atlas_error: Option<String> = None;
+    let atlas = cfg.atlas.as_ref().and_then(|path| {
+        match AtlasPath::load(path, &landing, &cfg.predictor_config.display().to_string()) {
+            Ok(a) => {
+                tracing::info!("{NODE_NAME}: atlas {}", path.display());
+                Some(a)
+            }
+            Err(e) => {
+                tracing::error!("{e}; answering with the DEM only");
+                atlas_error = Some(e);
+                None
+            }
+        }
+    });
     let slot = Arc::new((Mutex::new(Slot::default()), Condvar::new()));
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
     let worker = spawn_worker(landing, slot.clone(), ev_tx);
 
-    // Publishes (and records) a prediction-topic message.
-    let publish_prediction = |msg: DustPrediction, what: &str| {
+    // Publishes (and records) a prediction-topic message, and the histogram if there is one.
+    let publish = |msg: DustPrediction, hist: Option<HeightHistogram>, what: &str| {
         if let Some(r) = &recording {
             r.rec.record(r.prediction, now_ns(), &msg);
         }
         if let Err(e) = pred_pub.publish(msg) {
             tracing::warn!("publishing {what}: {e:?}");
         }
+        if let Some(h) = hist {
+            if let Some(r) = &recording {
+                r.rec.record(r.histogram, now_ns(), &h);
+            }
+            if let Err(e) = hist_pub.publish(h) {
+                tracing::warn!("publishing a histogram: {e:?}");
+            }
+        }
+    };
+    // Hands a job to the DEM worker; a newer one replaces a pending one.
+    let to_dem = |job: Job| {
+        let (lock, cv) = &*slot;
+        lock.lock().unwrap_or_else(|e| e.into_inner()).job = Some(job);
+        cv.notify_one();
     };
 
     let mut stats = Stats::default();
     let mut state = WorkerState::LoadingBed;
     let mut diag_tick = tokio::time::interval(Duration::from_secs(1));
-    // Starts the pending prediction if it is due and the worker is free: on each input and
-    // when the rate limit expires, so the node starts a job at the instant a replay of its
-    // recording would (`crate::bag::replay`). A job is handed over only to a free worker, so
-    // none is dropped; while one runs, newer touchdowns replace each other in the gate.
-    let start_due = |gate: &mut Gate, now_ns: u64, in_flight: &mut bool| {
-        if let Some(c) = gate.start(s_from_ns(now_ns)) {
-            let (lock, cv) = &*slot;
-            lock.lock().unwrap_or_else(|e| e.into_inner()).job = Some(c);
-            cv.notify_one();
-            *in_flight = true;
+    // Starts the pending prediction when it is due: on each input and when the rate limit
+    // expires, so the node starts a job at the instant a replay of its recording would
+    // (`crate::bag::replay`). With an atlas, every due input is answered from it at once and
+    // the DEM refines the latest one when it is free (or answers one outside the atlas);
+    // without, a job is handed over only to a free worker, so none is dropped, and while one
+    // runs newer touchdowns replace each other in the gate.
+    let mut in_flight = false;
+    let start_due = |gate: &mut Gate, now_ns: u64, in_flight: &mut bool, stats: &mut Stats| {
+        let Some(c) = gate.start(s_from_ns(now_ns)) else {
+            return;
+        };
+        match atlas.as_ref().map(|a| a.answer(&c)) {
+            Some(Ok(outcome)) => {
+                stats.atlas_answers += 1;
+                let (msg, hist) = outcome_messages(&c, &outcome, &cfg.frame_id);
+                publish(msg, hist, "an atlas answer");
+                if cfg.refine_with_dem {
+                    to_dem((c, "refined by the DEM".into()));
+                    *in_flight = true;
+                }
+            }
+            Some(Err(why)) => {
+                to_dem((c, format!("{why}: answered by the DEM")));
+                *in_flight = true;
+            }
+            None => {
+                to_dem((c, String::new()));
+                *in_flight = true;
+            }
         }
     };
-    let mut in_flight = false;
     tokio::pin!(shutdown);
     loop {
-        let ready = state == WorkerState::Idle && !in_flight;
+        // With an atlas every due input is answered; without, only when the DEM is free.
+        let ready = atlas.is_some() || (state == WorkerState::Idle && !in_flight);
         let due_in = gate
             .due_s()
             .filter(|_| ready)
@@ -252,10 +302,10 @@ pub async fn run(
                 }
                 if let Some(r) = gate.receive(m, s_from_ns(t_ns)) {
                     tracing::warn!("input rejected: {}", r.message);
-                    publish_prediction(rejection_message(&r, &cfg.frame_id), "a rejection");
+                    publish(rejection_message(&r, &cfg.frame_id), None, "a rejection");
                 }
                 if ready {
-                    start_due(&mut gate, t_ns, &mut in_flight);
+                    start_due(&mut gate, t_ns, &mut in_flight, &mut stats);
                 }
             }
             Some(ev) = ev_rx.recv() => match ev {
@@ -265,35 +315,34 @@ pub async fn run(
                     }
                     state = s;
                 }
-                WorkerEvent::Done(job, r, wall) => {
+                WorkerEvent::Done((job, note), r, wall) => {
                     in_flight = false;
                     stats.last_prediction_wall_s = Some(wall);
-                    let (msg, hist) = outcome_messages(&job, &r, &cfg.frame_id);
                     match &*r {
                         Ok(p) => {
                             stats.predictions += 1;
-                            tracing::info!("prediction: max height {:.3} m, peak {} grains, {:.1} s", p.max_height_m, p.peak_levitated_count, wall);
+                            tracing::info!("DEM prediction: max height {:.3} m, peak {} grains, {:.1} s", p.max_height_m, p.peak_levitated_count, wall);
                         }
                         Err(e) => tracing::error!("prediction failed: {e}"),
                     }
-                    publish_prediction(msg, "a prediction");
-                    if let Some(h) = hist {
-                        if let Some(r) = &recording {
-                            r.rec.record(r.histogram, now_ns(), &h);
-                        }
-                        if let Err(e) = hist_pub.publish(h) {
-                            tracing::warn!("publishing a histogram: {e:?}");
-                        }
+                    // A refinement is published only while its touchdown is still the latest.
+                    if atlas.is_some() && gate.superseded(&job.touchdown) {
+                        stats.superseded += 1;
+                        tracing::info!("DEM refinement superseded by a newer touchdown: not published");
+                    } else {
+                        let (msg, hist) = outcome_messages(&job, &Outcome::dem(*r, note), &cfg.frame_id);
+                        publish(msg, hist, "a prediction");
                     }
                 }
             },
             _ = tokio::time::sleep(due_in.unwrap_or(Duration::ZERO)), if due_in.is_some() => {
-                start_due(&mut gate, now_ns(), &mut in_flight);
+                start_due(&mut gate, now_ns(), &mut in_flight, &mut stats);
             }
             _ = diag_tick.tick() => {
                 let now = s_from_ns(now_ns());
-                let (level, message) = match &state {
-                    WorkerState::Failed(e) => (DiagnosticStatus::ERROR, e.clone()),
+                let (level, message) = match (&state, &atlas_error) {
+                    (WorkerState::Failed(e), _) => (DiagnosticStatus::ERROR, e.clone()),
+                    (_, Some(e)) => (DiagnosticStatus::ERROR, e.clone()),
                     _ => match gate.last_rejection() {
                         Some((t, m)) if now - t < 5.0 => (DiagnosticStatus::WARN, format!("input rejected: {m}")),
                         _ => (DiagnosticStatus::OK, "ok".to_string()),
@@ -310,6 +359,9 @@ pub async fn run(
                         kv("last_input_age_s", stats.last_input.map_or("never".into(), |t| format!("{:.3}", t.elapsed().as_secs_f64()))),
                         kv("last_prediction_wall_s", stats.last_prediction_wall_s.map_or("none".into(), |w| format!("{w:.3}"))),
                         kv("predictions", stats.predictions.to_string()),
+                        kv("atlas", cfg.atlas.as_ref().map_or("none".into(), |p| p.display().to_string())),
+                        kv("atlas_answers", stats.atlas_answers.to_string()),
+                        kv("dem_refinements_superseded", stats.superseded.to_string()),
                         kv("rejected_inputs", gate.rejected().to_string()),
                         kv("recording", record.map_or("off".into(), |p| p.display().to_string())),
                     ],

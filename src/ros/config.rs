@@ -129,6 +129,12 @@ pub struct NodeConfig {
     pub max_rate_hz: f64,
     /// Input acceptance.
     pub input: InputLimits,
+    /// A prediction atlas built from `predictor_config` (relative to this file): each due
+    /// input is answered from it at once. None: every answer is a DEM run.
+    pub atlas: Option<PathBuf>,
+    /// With an atlas: also run the DEM for the latest touchdown whenever the DEM is free, and
+    /// publish its answer when it is done (if no newer touchdown has superseded it).
+    pub refine_with_dem: bool,
 }
 
 impl Default for NodeConfig {
@@ -143,6 +149,8 @@ impl Default for NodeConfig {
             thresholds: Thresholds::default(),
             max_rate_hz: 1.0,
             input: InputLimits::default(),
+            atlas: None,
+            refine_with_dem: true,
         }
     }
 }
@@ -166,9 +174,14 @@ impl NodeConfig {
     /// Reads a file; `predictor_config` is made relative to it.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
         let mut cfg = Self::from_yaml(&read_text(path)?, &path.display().to_string())?;
+        let base = path.parent().unwrap_or(Path::new("."));
         if cfg.predictor_config.is_relative() {
-            let base = path.parent().unwrap_or(Path::new("."));
             cfg.predictor_config = base.join(&cfg.predictor_config);
+        }
+        if let Some(a) = &cfg.atlas {
+            if a.is_relative() {
+                cfg.atlas = Some(base.join(a));
+            }
         }
         Ok(cfg)
     }

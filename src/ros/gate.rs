@@ -6,8 +6,9 @@
 use super::config::{NodeConfig, Thresholds};
 use super::input::{Candidate, InputRules, Inputs, Rejection, differs};
 use super::msgs::{
-    DustPrediction, Header, HeightHistogram, QuaternionStamped, Range, TwistStamped,
+    DustPrediction, Header, HeightHistogram, QuaternionStamped, Range, Stddevs, TwistStamped,
 };
+use crate::atlas::Atlas;
 use crate::config::{LandingConfig, Touchdown};
 use crate::predict::Prediction;
 
@@ -172,6 +173,14 @@ impl Gate {
         Some(c)
     }
 
+    /// Whether a touchdown predicted earlier has been superseded: it differs, by more than the
+    /// thresholds, from the latest touchdown started.
+    pub fn superseded(&self, td: &Touchdown) -> bool {
+        self.last_started
+            .as_ref()
+            .is_some_and(|(_, last)| differs(last, td, &self.thresholds))
+    }
+
     /// Messages refused so far.
     pub fn rejected(&self) -> u64 {
         self.rejected
@@ -183,34 +192,133 @@ impl Gate {
     }
 }
 
+/// How a touchdown was answered.
+#[derive(Clone, Debug)]
+pub struct Outcome {
+    /// The prediction, or why there is none.
+    pub prediction: Result<Prediction, String>,
+    /// [`DustPrediction::SOURCE_DEM`] or [`DustPrediction::SOURCE_ATLAS`].
+    pub source: u8,
+    /// Standard deviations of the headline figures.
+    pub stddevs: Stddevs,
+    /// A note for the message's `message` field (say, why the DEM answered).
+    pub note: String,
+}
+
+impl Outcome {
+    /// A DEM run's outcome.
+    pub fn dem(prediction: Result<Prediction, String>, note: String) -> Self {
+        Outcome {
+            prediction,
+            source: DustPrediction::SOURCE_DEM,
+            stddevs: Stddevs::UNKNOWN,
+            note,
+        }
+    }
+}
+
 /// The messages a finished (or failed) prediction publishes: the prediction, and the histogram
 /// at peak count when there is one. One function for the node and the replay, so both publish
 /// the same bytes.
 pub fn outcome_messages(
     job: &Candidate,
-    result: &Result<Prediction, String>,
+    outcome: &Outcome,
     frame_id: &str,
 ) -> (DustPrediction, Option<HeightHistogram>) {
     let header = Header {
         stamp: job.stamp,
         frame_id: frame_id.to_string(),
     };
-    match result {
+    match &outcome.prediction {
         Ok(p) => {
-            let msg = DustPrediction::from_prediction(p, header, job.velocity, job.attitude);
+            let mut msg = DustPrediction::from_prediction(
+                p,
+                header,
+                job.velocity,
+                job.attitude,
+                outcome.source,
+                outcome.stddevs,
+            );
+            msg.message = outcome.note.clone();
             let hist = msg.snapshots.last().cloned();
             (msg, hist)
         }
-        Err(e) => (
-            DustPrediction::not_ok(
+        Err(e) => {
+            let mut msg = DustPrediction::not_ok(
                 DustPrediction::STATUS_FAILED,
                 e.clone(),
                 header,
                 job.velocity,
                 job.attitude,
-            ),
-            None,
-        ),
+            );
+            msg.source = outcome.source;
+            (msg, None)
+        }
+    }
+}
+
+/// The node's atlas: answers a touchdown from it, or says why the DEM must.
+pub struct AtlasPath {
+    atlas: Atlas,
+    cfg: LandingConfig,
+    index: [usize; 4],
+}
+
+impl AtlasPath {
+    /// Loads `path`, refusing an atlas built from another configuration than `cfg` (read from
+    /// `what`).
+    pub fn load(path: &std::path::Path, cfg: &LandingConfig, what: &str) -> Result<Self, String> {
+        let atlas = Atlas::load(path).map_err(|e| e.to_string())?;
+        atlas
+            .check_config(cfg, what)
+            .map_err(|e| format!("atlas {}: {e}", path.display()))?;
+        let key = |k: &str| {
+            atlas
+                .scalar_index(k)
+                .ok_or_else(|| format!("atlas {}: no {k} in it", path.display()))
+        };
+        let index = [
+            key("max_height_m")?,
+            key("peak_levitated_count")?,
+            key("scale_height_m")?,
+            key("cloud_top_at_peak_m")?,
+        ];
+        Ok(AtlasPath {
+            atlas,
+            cfg: cfg.clone(),
+            index,
+        })
+    }
+
+    /// The atlas.
+    pub fn atlas(&self) -> &Atlas {
+        &self.atlas
+    }
+
+    /// The atlas's answer for `job`, or why it has none (a point outside the grid).
+    pub fn answer(&self, job: &Candidate) -> Result<Outcome, String> {
+        let t = std::time::Instant::now();
+        let none = crate::predict::Overrides::default();
+        let a = self
+            .atlas
+            .answer_touchdown(&self.cfg, &job.touchdown, &none)
+            .map_err(|e| format!("outside the atlas ({e})"))?;
+        let p = self
+            .atlas
+            .prediction(&job.touchdown, &a, t.elapsed().as_secs_f64())
+            .map_err(|e| e.to_string())?;
+        let [h, n, s, c] = self.index;
+        Ok(Outcome {
+            prediction: Ok(p),
+            source: DustPrediction::SOURCE_ATLAS,
+            stddevs: Stddevs {
+                max_height_m: a.stddev(h),
+                peak_levitated_count: a.stddev(n),
+                scale_height_m: a.stddev(s),
+                cloud_top_at_peak_m: a.stddev(c),
+            },
+            note: String::new(),
+        })
     }
 }
 

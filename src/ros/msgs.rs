@@ -210,6 +210,8 @@ pub struct DiagnosticArray {
 /// `lunar_dust_msgs/msg/HeightHistogram`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct HeightHistogram {
+    /// Stamp of the input it answers; frame: the surface frame.
+    pub header: Header,
     /// Seconds after first lander-surface contact.
     pub time_s: f64,
     /// Band edges, ascending, one more than `counts`, m (height of a grain's lowest point
@@ -252,6 +254,26 @@ pub struct DustPrediction {
     pub mean_vz_mps: Vec<f64>,
     /// Snapshots; the last one is at peak count.
     pub snapshots: Vec<HeightHistogram>,
+    /// Grains in the bed.
+    pub grains_total: u32,
+    /// Input to answer, s.
+    pub wall_time_s: f64,
+    /// Cloud top at peak count (95 % of the levitated grains below it), m.
+    pub cloud_top_at_peak_m: f64,
+    /// Cloud top at each sample, m.
+    pub cloud_top_series_m: Vec<f64>,
+    /// First levitated grain to the dust being back down, s.
+    pub flight_time_s: f64,
+    /// [`DustPrediction::SOURCE_DEM`] or [`DustPrediction::SOURCE_ATLAS`].
+    pub source: u8,
+    /// Standard deviation of `max_height_m` (an atlas answer; NaN for a DEM run), m.
+    pub max_height_m_stddev: f64,
+    /// Standard deviation of `peak_levitated_count`, grains.
+    pub peak_levitated_count_stddev: f64,
+    /// Standard deviation of `scale_height_m`, m.
+    pub scale_height_m_stddev: f64,
+    /// Standard deviation of `cloud_top_at_peak_m`, m.
+    pub cloud_top_at_peak_m_stddev: f64,
 }
 
 impl DustPrediction {
@@ -261,14 +283,44 @@ impl DustPrediction {
     pub const STATUS_REJECTED_INPUT: u8 = 1;
     /// The prediction failed; `message` says why.
     pub const STATUS_FAILED: u8 = 2;
+    /// A prediction for this touchdown is running; the answer follows.
+    pub const STATUS_PREDICTING: u8 = 3;
+    /// The answer is a DEM run.
+    pub const SOURCE_DEM: u8 = 0;
+    /// The answer is interpolated in the atlas.
+    pub const SOURCE_ATLAS: u8 = 1;
+}
+
+/// The standard deviations of an atlas answer's headline figures.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stddevs {
+    /// Of `max_height_m`, m.
+    pub max_height_m: f64,
+    /// Of `peak_levitated_count`, grains.
+    pub peak_levitated_count: f64,
+    /// Of `scale_height_m`, m.
+    pub scale_height_m: f64,
+    /// Of `cloud_top_at_peak_m`, m.
+    pub cloud_top_at_peak_m: f64,
+}
+
+impl Stddevs {
+    /// A DEM run: one realization, no spread measured.
+    pub const UNKNOWN: Stddevs = Stddevs {
+        max_height_m: f64::NAN,
+        peak_levitated_count: f64::NAN,
+        scale_height_m: f64::NAN,
+        cloud_top_at_peak_m: f64::NAN,
+    };
 }
 
 impl HeightHistogram {
-    /// From a prediction's histogram.
-    pub fn from_histogram(h: &crate::stats::Histogram) -> Self {
+    /// From a prediction's histogram, stamped with `header`.
+    pub fn from_histogram(h: &crate::stats::Histogram, header: &Header) -> Self {
         let mut edges: Vec<f64> = h.band_bottom_m.clone();
         edges.push(h.band_bottom_m.last().map_or(h.band_m, |b| b + h.band_m));
         HeightHistogram {
+            header: header.clone(),
             time_s: h.time_s,
             bin_edges_m: edges,
             counts: h
@@ -281,16 +333,18 @@ impl HeightHistogram {
 }
 
 impl DustPrediction {
-    /// The message of a finished prediction.
+    /// The message of a finished prediction from `source`, with the standard deviations of
+    /// its headline figures (see [`Stddevs::UNKNOWN`] for a DEM run).
     pub fn from_prediction(
         p: &crate::predict::Prediction,
         header: Header,
         velocity: Vector3,
         attitude: Quaternion,
+        source: u8,
+        sd: Stddevs,
     ) -> Self {
         let count = |c: usize| c.min(u32::MAX as usize) as u32;
         DustPrediction {
-            header,
             touchdown_velocity: velocity,
             attitude,
             status: Self::STATUS_OK,
@@ -307,8 +361,19 @@ impl DustPrediction {
             snapshots: p
                 .snapshots
                 .iter()
-                .map(HeightHistogram::from_histogram)
+                .map(|h| HeightHistogram::from_histogram(h, &header))
                 .collect(),
+            grains_total: count(p.grains_total),
+            wall_time_s: p.wall_time_s,
+            cloud_top_at_peak_m: p.cloud_top_at_peak_m,
+            cloud_top_series_m: p.cloud_top_series_m.clone(),
+            flight_time_s: p.flight_time_s,
+            source,
+            max_height_m_stddev: sd.max_height_m,
+            peak_levitated_count_stddev: sd.peak_levitated_count,
+            scale_height_m_stddev: sd.scale_height_m,
+            cloud_top_at_peak_m_stddev: sd.cloud_top_at_peak_m,
+            header,
         }
     }
 

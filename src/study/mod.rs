@@ -209,19 +209,23 @@ impl Plan {
     }
 
     /// Writes `dir/plan.json` (and creates `dir/cases/`). Refuses a directory that holds a
-    /// different plan, so that results of two plans never mix.
+    /// plan of other cases, so that results of two plans never mix; a plan of the same cases
+    /// (configuration, axes, realizations, program version) may change its metadata.
     pub fn write(&self, dir: &Path) -> Result<(), StudyError> {
         std::fs::create_dir_all(cases_dir(dir)).map_err(io(dir))?;
         let path = plan_path(dir);
         if path.exists() {
             let old = Plan::read(dir)?;
-            if old != *self {
+            let same_cases = Plan {
+                metadata: self.metadata.clone(),
+                ..old
+            } == *self;
+            if !same_cases {
                 return Err(StudyError::Usage(format!(
                     "{} holds another plan: use a new directory",
                     dir.display()
                 )));
             }
-            return Ok(());
         }
         let text = serde_json::to_string_pretty(self).expect("a plan serialises");
         crate::fsutil::write_atomic(&path, text.as_bytes()).map_err(io(&path))

@@ -122,6 +122,7 @@ class QuaternionStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::Quaterni
 @final
 @dataclasses.dataclass
 class HeightHistogram_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::HeightHistogram_"):
+    header: Header_ = field(default_factory=Header_)
     time_s: float64 = 0.0
     bin_edges_m: sequence[float64] = field(default_factory=list)
     counts: sequence[uint32] = field(default_factory=list)
@@ -145,11 +146,24 @@ class DustPrediction_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::DustPredi
     max_height_series_m: sequence[float64] = field(default_factory=list)
     mean_vz_mps: sequence[float64] = field(default_factory=list)
     snapshots: sequence[HeightHistogram_] = field(default_factory=list)
+    grains_total: uint32 = 0
+    wall_time_s: float64 = 0.0
+    cloud_top_at_peak_m: float64 = 0.0
+    cloud_top_series_m: sequence[float64] = field(default_factory=list)
+    flight_time_s: float64 = 0.0
+    source: uint8 = 0
+    max_height_m_stddev: float64 = 0.0
+    peak_levitated_count_stddev: float64 = 0.0
+    scale_height_m_stddev: float64 = 0.0
+    cloud_top_at_peak_m_stddev: float64 = 0.0
 
 
 STATUS_OK = 0
 STATUS_REJECTED_INPUT = 1
 STATUS_FAILED = 2
+STATUS_PREDICTING = 3
+SOURCE_DEM = 0
+SOURCE_ATLAS = 1
 
 TOPIC_VELOCITY = "rt/lander/velocity"
 TOPIC_ATTITUDE = "rt/lander/attitude"

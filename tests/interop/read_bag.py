@@ -18,7 +18,10 @@ from mcap_ros2.decoder import DecoderFactory
 
 
 def plain(v):
-    """A decoded ROS message (or value) as JSON-able data."""
+    """A decoded ROS message (or value) as JSON-able data (a NaN, which JSON lacks, as the
+    string "NaN")."""
+    if isinstance(v, float) and v != v:
+        return "NaN"
     if isinstance(v, (list, tuple)):
         return [plain(x) for x in v]
     if isinstance(v, (bytes, bytearray)):
