@@ -90,13 +90,20 @@ fn damaged_truncated_and_foreign_checkpoints_are_refused() {
 fn a_version_2_checkpoint_still_loads() {
     // The committed test beds were written before bonds and collision groups (format 2).
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/beds");
-    let path = std::fs::read_dir(&dir)
+    let format = |p: &std::path::Path| {
+        let bytes = std::fs::read(p).unwrap();
+        u32::from_le_bytes(bytes[8..12].try_into().unwrap())
+    };
+    let mut beds: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
-        .find(|p| p.extension().is_some_and(|e| e == "ckpt"))
-        .expect("a committed bed");
-    let bytes = std::fs::read(&path).unwrap();
-    assert_eq!(u32::from_le_bytes(bytes[8..12].try_into().unwrap()), 2);
+        .filter(|p| p.extension().is_some_and(|e| e == "ckpt"))
+        .collect();
+    beds.sort();
+    let path = beds
+        .into_iter()
+        .find(|p| format(p) == 2)
+        .expect("a committed bed in format 2");
     let mut w = lunar_dust::dem::World::load_checkpoint(&path, None).unwrap();
     assert!(w.bonds().is_empty());
     assert!(w.spheres().collision_group.iter().all(|&g| g == 0));
