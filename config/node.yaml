@@ -5,6 +5,9 @@ predictor_config: paper_disc.yaml   # the landing configuration, relative to thi
 # Discovery confined to this host. To reach the lander's network, set SUBNET here (or remove
 # the key and export ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET).
 discovery_range: LOCALHOST
+# The surface frame (docs/ros2-mcap.md#frames): right-handed, z up, x and y on the undisturbed
+# surface, x the touchdown azimuth's 0 deg direction. Published headers carry this name, and
+# inputs must be stamped in it (or in one of input.accepted_frames).
 frame_id: surface
 touchdown_model: constant           # or free_fall (needs /lander/altitude)
 topics:
@@ -13,6 +16,7 @@ topics:
   altitude: /lander/altitude        # sensor_msgs/msg/Range
   prediction: /dust/prediction      # lunar_dust_msgs/msg/DustPrediction
   height_histogram: /dust/height_histogram  # lunar_dust_msgs/msg/HeightHistogram
+  status: /dust/status              # lunar_dust_msgs/msg/PredictorStatus (refusals, runs, failures)
   diagnostics: /diagnostics         # diagnostic_msgs/msg/DiagnosticArray
 thresholds:                         # re-predict when the input changed by more than these
   speed_mps: 0.1
@@ -23,3 +27,6 @@ input:
   max_future_s: 0.5
   max_age_s: 5.0
   quaternion_norm_tolerance: 0.01
+  accepted_frames: []               # other names of the surface frame the inputs may carry
+diagnostics:
+  stale_after_s: 2.0                # inputs' status STALE after this long without input

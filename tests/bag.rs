@@ -19,7 +19,8 @@ use lunar_dust::predict::{Overrides, Predictor, Touchdown};
 use lunar_dust::ros::config::{NodeConfig, Topics};
 use lunar_dust::ros::definitions as defs;
 use lunar_dust::ros::msgs::{
-    DustPrediction, Header, Quaternion, QuaternionStamped, Time, Twist, TwistStamped, Vector3,
+    DustPrediction, Header, PredictorStatus, Quaternion, QuaternionStamped, Time, Twist,
+    TwistStamped, Vector3,
 };
 use serde_json::Value;
 
@@ -137,11 +138,13 @@ fn sample_bags_are_what_synth_descent_writes_and_third_party_readers_decode_them
         defs::RANGE,
         defs::DUST_PREDICTION,
         defs::HEIGHT_HISTOGRAM,
+        defs::PREDICTOR_STATUS,
         defs::DIAGNOSTIC_ARRAY,
     ]);
     for ty in [
         defs::DUST_PREDICTION,
         defs::HEIGHT_HISTOGRAM,
+        defs::PREDICTOR_STATUS,
         defs::DIAGNOSTIC_ARRAY,
     ] {
         assert_eq!(
@@ -269,6 +272,17 @@ fn a_replay_is_deterministic_decodes_in_python_and_is_the_predictor_s_answer() {
         payloads(&ra, "/dust/height_histogram"),
         payloads(&rb, "/dust/height_histogram")
     );
+    // Each run announced on the status topic, alike in both; the prediction topic carries
+    // answers only.
+    let sa = payloads(&ra, "/dust/status");
+    assert_eq!(sa, payloads(&rb, "/dust/status"));
+    let runs = sa
+        .iter()
+        .map(|p| cdr::decode::<PredictorStatus>(p).unwrap())
+        .filter(|s| s.status == PredictorStatus::PREDICTING)
+        .count();
+    assert_eq!(runs, pa.len());
+    assert_eq!(report.statuses.len(), sa.len());
     // The inputs are copied as recorded.
     let input_bag = Bag::open(Path::new(input)).unwrap();
     for t in ["/lander/velocity", "/lander/attitude", "/lander/altitude"] {
@@ -612,6 +626,124 @@ fn predict_record_writes_the_node_s_topics_and_python_reads_them() {
     assert_eq!(
         cdr::encode(&replayed).unwrap(),
         predictions_but_wall_times(&Bag::open(&rec).unwrap(), "/dust/prediction")[0]
+    );
+}
+
+#[test]
+fn predict_record_to_a_directory_writes_a_rosbag2_bag_that_rosbags_reads() {
+    interop::ensure_python_mcap();
+    let dir = tmp("predict-bag");
+    let _ = std::fs::remove_dir_all(&dir);
+    let record = |path: &Path| {
+        cli(&[
+            "predict",
+            "--config",
+            "tests/data/node_tiny.yaml",
+            "--speed-mps",
+            "2.0",
+            "--json",
+            "--record",
+            path.to_str().unwrap(),
+        ])
+    };
+    let o = record(&dir);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // rosbag2's layout: DIR/DIR_0.mcap and DIR/metadata.yaml with rosbag2's fields.
+    let file = dir.join("predict-bag_0.mcap");
+    assert!(file.is_file());
+    let yaml = std::fs::read_to_string(dir.join("metadata.yaml")).unwrap();
+    for key in [
+        "rosbag2_bagfile_information:",
+        "storage_identifier: mcap",
+        "topics_with_message_count:",
+        "serialization_format: cdr",
+        "offered_qos_profiles:",
+        "compression_format:",
+        "compression_mode:",
+        "relative_file_paths:",
+        "files:",
+    ] {
+        assert!(yaml.contains(key), "no {key} in\n{yaml}");
+    }
+    if ROS_DISTRO != "humble" {
+        for key in [
+            "version: 9",
+            "type_description_hash:",
+            "custom_data:",
+            "ros_distro: jazzy",
+        ] {
+            assert!(yaml.contains(key), "no {key} in\n{yaml}");
+        }
+    }
+    // rosbags' rosbag2 reader takes it, and says what we wrote.
+    let ours = Bag::open(&dir).unwrap();
+    assert_eq!(ours.path, file);
+    let meta = interop::read_bag_dir(&dir);
+    assert!(meta.get("error").is_none(), "{meta}");
+    assert_eq!(meta["message_count"].as_u64().unwrap(), 5);
+    assert_eq!(ours.messages.len(), 5);
+    let first = ours.messages.first().unwrap().log_time_ns;
+    let last = ours.messages.last().unwrap().log_time_ns;
+    assert!(last > first);
+    assert_eq!(meta["start_time"].as_u64().unwrap(), first);
+    assert_eq!(meta["duration"].as_u64().unwrap(), last - first + 1);
+    let conns: Vec<(String, String, u64)> = meta["connections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| {
+            (
+                c["topic"].as_str().unwrap().to_string(),
+                c["msgtype"].as_str().unwrap().to_string(),
+                c["msgcount"].as_u64().unwrap(),
+            )
+        })
+        .collect();
+    let ours_listed: Vec<(String, String, u64)> = ours
+        .topics
+        .iter()
+        .map(|t| (t.name.clone(), t.ty.clone(), t.count as u64))
+        .collect();
+    let mut sorted = conns.clone();
+    sorted.sort();
+    let mut ours_sorted = ours_listed;
+    ours_sorted.sort();
+    assert_eq!(sorted, ours_sorted);
+    assert!(conns.contains(&(
+        "/dust/status".to_string(),
+        defs::PREDICTOR_STATUS.to_string(),
+        1
+    )));
+    for t in ["/lander/velocity", "/dust/prediction", "/dust/status"] {
+        assert_eq!(meta["read"][t], 1, "{t}");
+    }
+    // Written once: a second recording into the same directory is refused, before the run.
+    let again = record(&dir);
+    assert_eq!(again.status.code(), Some(1));
+    assert!(
+        stderr(&again).contains("already exists"),
+        "{}",
+        stderr(&again)
+    );
+    // The directory replays as the file would.
+    let cfg = NodeConfig::load(Path::new(REPLAY_CFG)).unwrap();
+    let out = tmp("predict-bag-replay");
+    let _ = std::fs::remove_dir_all(&out);
+    let r = ReplayPlan::open(&dir, &cfg, &[])
+        .unwrap()
+        .run(&out, &tiny_predictor(), &mut |_| {})
+        .unwrap();
+    assert_eq!(r.predictions().count(), 1);
+    assert!(out.join("metadata.yaml").is_file());
+    let mut replayed = r.rows[0].message.clone();
+    replayed.wall_time_s = 0.0;
+    assert_eq!(
+        cdr::encode(&replayed).unwrap(),
+        predictions_but_wall_times(&ours, "/dust/prediction")[0]
+    );
+    assert_eq!(
+        payloads(&Bag::open(&out).unwrap(), "/dust/status"),
+        payloads(&ours, "/dust/status")
     );
 }
 

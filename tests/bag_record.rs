@@ -1,7 +1,9 @@
-//! The node's recording (`lunar-dust node --record`), driven by a third-party DDS peer (Cyclone
-//! DDS, `tests/interop/peer.py`) inside a loopback-only network namespace: on SIGTERM the bag
-//! is complete and Python's MCAP reader decodes every topic; a replay of it publishes the
-//! predictions the node published; after a kill -9 every closed chunk is still readable.
+//! The node's recording (`lunar-dust node --record DIR`), driven by a third-party DDS peer
+//! (Cyclone DDS, `tests/interop/peer.py`) inside a loopback-only network namespace: on SIGTERM
+//! the bag directory is complete, rosbags' rosbag2 reader takes its `metadata.yaml` as ours and
+//! Python's MCAP reader decodes every topic; a replay of it publishes what the node published;
+//! after a kill -9 the directory has no `metadata.yaml` but every closed chunk of its `.mcap`
+//! is still readable.
 
 mod interop;
 mod netns;
@@ -16,7 +18,7 @@ use lunar_dust::bag::{cdr, write::ROS_DISTRO};
 use lunar_dust::config::LandingConfig;
 use lunar_dust::predict::Predictor;
 use lunar_dust::ros::config::NodeConfig;
-use lunar_dust::ros::msgs::DustPrediction;
+use lunar_dust::ros::msgs::{DustPrediction, PredictorStatus};
 
 const NODE_CFG: &str = "tests/data/node_tiny_node.yaml";
 
@@ -27,7 +29,9 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("lunar-dust-rec-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+    let p = d.join(name);
+    let _ = std::fs::remove_dir_all(&p);
+    p
 }
 
 fn start_node(domain: u16, record: &Path) -> Child {
@@ -64,15 +68,24 @@ fn payloads(bag: &Bag, topic: &str) -> Vec<Vec<u8>> {
         .collect()
 }
 
-/// The messages of `raw` whose status is (or, with `ok` false, is not) OK, re-encoded with
-/// their wall times zeroed (the one field that depends on the machine's speed).
-fn statuses(raw: &[Vec<u8>], ok: bool) -> Vec<Vec<u8>> {
+/// The predictions of `raw`, each checked to be a valid answer, re-encoded with their wall
+/// times zeroed (the one field that depends on the machine's speed).
+fn answers(raw: &[Vec<u8>]) -> Vec<Vec<u8>> {
     raw.iter()
-        .filter_map(|d| {
+        .map(|d| {
             let mut m: DustPrediction = cdr::decode(d).unwrap();
+            assert_eq!(m.status, DustPrediction::STATUS_OK, "{m:?}");
             m.wall_time_s = 0.0;
-            ((m.status == DustPrediction::STATUS_OK) == ok).then(|| cdr::encode(&m).unwrap())
+            cdr::encode(&m).unwrap()
         })
+        .collect()
+}
+
+/// The status-topic messages of `raw` whose status is `status`, in order.
+fn statuses(raw: &[Vec<u8>], status: u8) -> Vec<PredictorStatus> {
+    raw.iter()
+        .map(|d| cdr::decode::<PredictorStatus>(d).unwrap())
+        .filter(|m| m.status == status)
         .collect()
 }
 
@@ -88,10 +101,12 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
         return;
     }
     let domain = netns::domain();
-    let rec = tmp("node.mcap");
+    let rec = tmp("node-bag"); // a bag directory
     let mut node = start_node(domain, &rec);
     // 12 s of a slowly steepening descent: a new touchdown about every 5 s, each prediction
-    // done (about 2 s) well before the next is due, so the node keeps up.
+    // done (about 2 s) well before the next is due, so the node keeps up. The peer starts once
+    // the node's diagnostics say its bed is loaded: an input the node could not start while
+    // loading would be predicted by the replay at once.
     let (report, code) = interop::peer(
         domain,
         &[
@@ -105,6 +120,8 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
             "0.1",
             "--wait-s",
             "30",
+            "--wait-ready-s",
+            "30",
         ],
     );
     assert_eq!(code, 0, "{report}");
@@ -112,8 +129,84 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
     interop::kill(node.id(), 15);
     assert!(wait_exit(&mut node).success());
 
+    // A rosbag2 bag directory: the .mcap named as rosbag2 names it, and metadata.yaml, which
+    // rosbags' rosbag2 reader takes, giving what the bag holds.
+    let file = rec.join("node-bag_0.mcap");
+    assert!(file.is_file() && rec.join("metadata.yaml").is_file());
+    let ours = Bag::open(&rec).unwrap();
+    assert!(ours.damage.is_none());
+    let meta = interop::read_bag_dir(&rec);
+    assert!(meta.get("error").is_none(), "{meta}");
+    assert_eq!(meta["files"], serde_json::json!(["node-bag_0.mcap"]));
+    assert_eq!(meta["ros_distro"], ROS_DISTRO);
+    assert_eq!(
+        meta["message_count"].as_u64().unwrap() as usize,
+        ours.messages.len()
+    );
+    let first = ours.messages.iter().map(|m| m.log_time_ns).min().unwrap();
+    let last = ours.messages.iter().map(|m| m.log_time_ns).max().unwrap();
+    assert_eq!(meta["start_time"].as_u64().unwrap(), first);
+    // rosbags reports the duration one nanosecond past the last message.
+    assert_eq!(meta["duration"].as_u64().unwrap(), last - first + 1);
+    let conns = meta["connections"].as_array().unwrap();
+    let types = [
+        ("/lander/velocity", "geometry_msgs/msg/TwistStamped", false),
+        (
+            "/lander/attitude",
+            "geometry_msgs/msg/QuaternionStamped",
+            false,
+        ),
+        ("/lander/altitude", "sensor_msgs/msg/Range", false),
+        (
+            "/dust/prediction",
+            "lunar_dust_msgs/msg/DustPrediction",
+            true,
+        ),
+        (
+            "/dust/height_histogram",
+            "lunar_dust_msgs/msg/HeightHistogram",
+            true,
+        ),
+        ("/dust/status", "lunar_dust_msgs/msg/PredictorStatus", false),
+        ("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray", false),
+    ];
+    assert_eq!(conns.len(), types.len(), "{meta}");
+    for (c, (topic, ty, latched)) in conns.iter().zip(types) {
+        assert_eq!(c["topic"], topic);
+        assert_eq!(c["msgtype"], ty, "{topic}");
+        assert_eq!(c["serialization_format"], "cdr");
+        // Our reader lists the topics that have messages.
+        let count = ours.topic(topic).map_or(0, |(_, t)| t.count);
+        assert_eq!(c["msgcount"].as_u64().unwrap() as usize, count, "{topic}");
+        assert_eq!(meta["read"][topic].as_u64().unwrap_or(0) as usize, count);
+        let qos = &c["qos"][0];
+        assert_eq!(qos["reliability"], "reliable", "{topic}");
+        let durability = if latched {
+            "transient_local"
+        } else {
+            "volatile"
+        };
+        assert_eq!(qos["durability"], durability, "{topic}");
+        assert_eq!(qos["depth"], if latched { 1 } else { 10 }, "{topic}");
+        if ROS_DISTRO != "humble" {
+            assert_eq!(
+                c["digest"].as_str().unwrap(),
+                lunar_dust::ros::definitions::rihs01(ty).unwrap(),
+                "{topic}"
+            );
+        }
+    }
+    for t in [
+        "/lander/velocity",
+        "/dust/prediction",
+        "/dust/status",
+        "/diagnostics",
+    ] {
+        assert!(ours.topic(t).is_some_and(|(_, t)| t.count > 0), "{t}");
+    }
+
     // Python's reader: a complete file (summary, statistics), every topic decoded.
-    let py = interop::read_bag(&rec, false);
+    let py = interop::read_bag(&file, false);
     assert_eq!(py["profile"], "ros2");
     assert_eq!(py["summary"], true);
     assert_eq!(py["errors"], serde_json::json!([]));
@@ -126,6 +219,7 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
         "/lander/altitude",
         "/dust/prediction",
         "/dust/height_histogram",
+        "/dust/status",
         "/diagnostics",
     ] {
         assert!(channels.contains_key(t), "no channel {t}: {channels:?}");
@@ -152,7 +246,8 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
         }
     }
 
-    // The replay: the same predictions, byte for byte, and the same refusals.
+    // The replay: the same predictions, byte for byte, and the same statuses (refusals and
+    // runs started, each in order; across kinds the order of two at one instant may differ).
     let cfg = NodeConfig::load(Path::new(NODE_CFG)).unwrap();
     let predictor = Predictor::new(
         LandingConfig::load(&cfg.predictor_config).unwrap(),
@@ -164,16 +259,28 @@ fn the_node_records_every_topic_and_a_replay_of_the_recording_predicts_the_same(
         .unwrap()
         .run(&out, &predictor, &mut |_| {})
         .unwrap();
+    let replayed = Bag::open(&out).unwrap();
     let (a, b) = (
-        payloads(&Bag::open(&rec).unwrap(), "/dust/prediction"),
-        payloads(&Bag::open(&out).unwrap(), "/dust/prediction"),
+        payloads(&ours, "/dust/prediction"),
+        payloads(&replayed, "/dust/prediction"),
     );
-    assert_eq!(
-        statuses(&a, true),
-        statuses(&b, true),
-        "OK predictions differ"
+    assert_eq!(answers(&a), answers(&b), "predictions differ");
+    let (a, b) = (
+        payloads(&ours, "/dust/status"),
+        payloads(&replayed, "/dust/status"),
     );
-    assert_eq!(statuses(&a, false), statuses(&b, false), "refusals differ");
+    for status in [
+        PredictorStatus::REJECTED_INPUT,
+        PredictorStatus::PREDICTING,
+        PredictorStatus::FAILED,
+    ] {
+        assert_eq!(
+            statuses(&a, status),
+            statuses(&b, status),
+            "statuses {status} differ"
+        );
+    }
+    assert!(!statuses(&a, PredictorStatus::PREDICTING).is_empty());
 }
 
 #[test]
@@ -187,7 +294,7 @@ fn a_recording_killed_outright_keeps_every_closed_chunk() {
         return;
     }
     let domain = netns::domain();
-    let rec = tmp("killed.mcap");
+    let rec = tmp("killed"); // a bag directory
     let mut node = start_node(domain, &rec);
     let (report, _) = interop::peer(
         domain,
@@ -212,7 +319,17 @@ fn a_recording_killed_outright_keeps_every_closed_chunk() {
     interop::kill(node.id(), 9);
     let _ = wait_exit(&mut node);
 
+    // No metadata.yaml (it is written when the recording finishes), the .mcap readable.
+    let file = rec.join("killed_0.mcap");
+    assert!(file.is_file());
+    assert!(!rec.join("metadata.yaml").exists());
+    let meta = interop::read_bag_dir(&rec);
+    assert!(
+        meta["error"].as_str().unwrap().contains("metadata"),
+        "rosbags without metadata.yaml: {meta}"
+    );
     let bag = Bag::open(&rec).unwrap();
+    assert_eq!(bag.path, file);
     let damage = bag
         .damage
         .clone()
@@ -228,7 +345,7 @@ fn a_recording_killed_outright_keeps_every_closed_chunk() {
     );
     assert!(bag.topic("/dust/prediction").is_some());
     // Python's streaming reader reads the same messages, then reports the cut.
-    let py = interop::read_bag(&rec, true);
+    let py = interop::read_bag(&file, true);
     let total: u64 = py["topics"]
         .as_object()
         .unwrap()

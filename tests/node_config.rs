@@ -18,6 +18,20 @@ fn node_config_is_validated_and_ros_environment_is_honoured() {
     assert!(err("domain_id: 300\n").contains("domain_id"));
     assert!(err("discovery_range: EVERYWHERE\n").contains("t.yaml"));
     assert!(err("input: { quaternion_norm_tolerance: 0 }\n").contains("quaternion_norm_tolerance"));
+    assert!(err("topics: { status: dust/status }\n").contains("topics.status"));
+    assert!(err("diagnostics: { stale_after_s: 0 }\n").contains("diagnostics.stale_after_s"));
+    assert!(err("diagnostics: { stale: 1 }\n").contains("stale"));
+    assert!(err("frame_id: /surface\n").contains("frame_id"));
+    let e = err("input: { accepted_frames: [sim_ground, \"lander base\"] }\n");
+    assert!(e.contains("input.accepted_frames[1]"), "{e}");
+    // The shipped file spells out the defaults of the new keys.
+    assert_eq!(shipped.topics.status, "/dust/status");
+    assert_eq!(shipped.frame_id, "surface");
+    assert!(shipped.input.accepted_frames.is_empty());
+    assert_eq!(shipped.diagnostics.stale_after_s, 2.0);
+    let extra =
+        NodeConfig::from_yaml("input: { accepted_frames: [sim_ground] }\n", "t.yaml").unwrap();
+    assert_eq!(extra.input.accepted_frames, ["sim_ground"]);
 
     let d = NodeConfig::default();
     let set = |k: &str, v: Option<&str>| unsafe {

@@ -1,7 +1,7 @@
 //! Interoperation with a real third-party DDS implementation: Eclipse Cyclone DDS (its Python
 //! binding `cyclonedds` from PyPI, installed here if missing) publishes the lander's
-//! TwistStamped and QuaternionStamped with ROS 2 naming and decodes our DustPrediction and
-//! HeightHistogram (`tests/interop/peer.py`). The node runs as the real binary; everything
+//! TwistStamped and QuaternionStamped with ROS 2 naming and decodes our DustPrediction,
+//! HeightHistogram and PredictorStatus (`tests/interop/peer.py`). The node runs as the real binary; everything
 //! inside a loopback-only network namespace.
 
 mod common;
@@ -50,29 +50,55 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
         .spawn()
         .expect("node");
 
-    // A NaN velocity first: refused, with the reason, and no histogram.
+    // A NaN velocity first: refused on the status topic, with its kind and the reason, and
+    // never on the latched prediction topic (nor a histogram).
     let (bad, _) = interop::peer(domain, &["--bad", "nan", "--wait-s", "6"]);
-    let preds = bad["predictions"].as_array().expect("predictions");
-    assert!(!preds.is_empty(), "no answer to a NaN velocity: {bad}");
-    assert!(preds.iter().all(|p| p["status"] == 1), "{bad}");
+    let refusals = bad["statuses"].as_array().expect("statuses");
+    assert!(!refusals.is_empty(), "no refusal of a NaN velocity: {bad}");
+    assert!(refusals.iter().all(|s| s["status"] == 1), "{bad}");
     assert!(
-        preds
-            .iter()
-            .any(|p| p["message"].as_str().unwrap().contains("not finite")),
+        refusals.iter().any(|s| s["kind"] == "not_finite"
+            && s["message"].as_str().unwrap().contains("not finite")
+            && s["header"]["frame_id"] == "surface"),
         "{bad}"
     );
+    assert_eq!(bad["predictions"], serde_json::json!([]), "{bad}");
     assert!(bad["histograms"].as_array().unwrap().is_empty());
+
+    // Inputs in a frame the node does not know: refused, naming the frame.
+    let (map, _) = interop::peer(domain, &["--frame-id", "map", "--wait-s", "4"]);
+    assert!(
+        map["statuses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|s| s["kind"] == "unknown_frame"
+                && s["message"].as_str().unwrap().contains("\"map\"")),
+        "{map}"
+    );
+    assert_eq!(map["predictions"], serde_json::json!([]), "{map}");
 
     // A valid oblique descent: the prediction and histogram decode with the predictor's values.
     let (good, code) = interop::peer(domain, &["--vx", "0.5", "--vz", "-2.0", "--wait-s", "60"]);
     assert_eq!(code, 0, "{good}");
-    let ok = good["predictions"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["status"] == 0)
-        .unwrap_or_else(|| panic!("no OK prediction: {good}"))
+    let answers = good["predictions"].as_array().unwrap();
+    assert!(answers.iter().all(|p| p["status"] == 0), "{good}");
+    let ok = answers
+        .first()
+        .unwrap_or_else(|| panic!("no prediction: {good}"))
         .clone();
+    // On the status topic: the run announced (unless that one sample went out before the
+    // peer's reader had matched), and at most the refusal of a first velocity that overtook
+    // its attitude (the inputs are two topics).
+    let statuses = good["statuses"].as_array().unwrap();
+    assert!(
+        statuses
+            .iter()
+            .all(|s| (s["status"] == 3 && s["kind"] == "dem_run")
+                || (s["status"] == 1
+                    && (s["kind"] == "attitude_missing" || s["kind"] == "attitude_stale"))),
+        "{good}"
+    );
     assert_eq!(ok["max_height_m"].as_f64().unwrap(), direct.max_height_m);
     assert_eq!(
         ok["peak_levitated_count"].as_u64().unwrap() as usize,

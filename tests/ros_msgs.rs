@@ -119,13 +119,16 @@ impl Decoder<'_> {
     }
 }
 
+/// The messages of `lunar_dust_msgs`.
+const OURS: [&str; 3] = ["DustPrediction", "HeightHistogram", "PredictorStatus"];
+
 fn definitions() -> HashMap<String, Vec<Field>> {
     let mut defs = HashMap::new();
     for (name, text) in standard() {
         let pkg = name.split('/').next().unwrap();
         defs.insert(name.to_string(), parse(text, pkg));
     }
-    for name in ["DustPrediction", "HeightHistogram"] {
+    for name in OURS {
         let path = format!("{}/msg/msg/{name}.msg", env!("CARGO_MANIFEST_DIR"));
         let text = std::fs::read_to_string(&path).unwrap();
         defs.insert(
@@ -186,8 +189,8 @@ fn lunar_dust_messages_match_their_msg_files() {
             z: 0.3,
             w: 0.927,
         },
-        status: DustPrediction::STATUS_REJECTED_INPUT,
-        message: "a reason".into(),
+        status: DustPrediction::STATUS_OK,
+        message: "a note".into(),
         max_height_m: 0.081,
         max_height_time_s: 0.52,
         peak_levitated_count: 1781,
@@ -211,6 +214,26 @@ fn lunar_dust_messages_match_their_msg_files() {
     };
     round_trip(&p, "lunar_dust_msgs/DustPrediction");
     round_trip(&hist(0.1), "lunar_dust_msgs/HeightHistogram");
+    round_trip(
+        &PredictorStatus {
+            header: header(),
+            status: PredictorStatus::REJECTED_INPUT,
+            kind: "stamp_in_future".into(),
+            message: "velocity: stamp 1797000153.000 s is 30.000 s in the future".into(),
+            touchdown_velocity: Vector3 {
+                x: 0.5,
+                y: 0.0,
+                z: -2.0,
+            },
+            attitude: Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.1,
+                w: 0.995,
+            },
+        },
+        "lunar_dust_msgs/PredictorStatus",
+    );
 }
 
 #[test]
@@ -324,7 +347,7 @@ fn contract() -> HashMap<String, Vec<(String, String)>> {
 #[test]
 fn the_msg_files_are_the_written_contract() {
     let contract = contract();
-    for name in ["DustPrediction", "HeightHistogram"] {
+    for name in OURS {
         let want = contract
             .get(name)
             .unwrap_or_else(|| panic!("msg/README.md has no contract for {name}"));

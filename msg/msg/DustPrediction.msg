@@ -1,5 +1,6 @@
-# One dust prediction for one touchdown. Version 2 of the contract (msg/README.md lists what
-# changed from version 1).
+# One dust prediction for one touchdown. Version 3 of the contract (msg/README.md lists what
+# changed). The node publishes valid answers only (status STATUS_OK): refusals, runs started and
+# failures go to PredictorStatus on their own topic; the other STATUS_* values stay defined.
 uint8 STATUS_OK=0
 uint8 STATUS_REJECTED_INPUT=1
 uint8 STATUS_FAILED=2
@@ -9,8 +10,8 @@ uint8 SOURCE_ATLAS=1
 std_msgs/Header header                    # stamp: stamp of the newest input used; frame_id: surface frame
 geometry_msgs/Vector3 touchdown_velocity  # m/s, surface frame, as used by the run
 geometry_msgs/Quaternion attitude         # as used by the run
-uint8 status
-string message                            # why, when status is not OK; a note (say, why the DEM answered) when it is
+uint8 status                              # STATUS_OK as the node publishes it
+string message                            # a note (say, why the DEM answered)
 float64 max_height_m                      # highest levitated grain at any time (one grain)
 float64 max_height_time_s
 uint32 peak_levitated_count

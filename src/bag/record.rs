@@ -36,8 +36,9 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// Creates `path` with `topics` (name, `pkg/msg/Type`, offered QoS) and starts the thread.
-    /// The ids returned are in the order of `topics`.
+    /// Creates `path` (a `.mcap` file, or a bag directory whose `metadata.yaml` is written when
+    /// the recording finishes) with `topics` (name, `pkg/msg/Type`, offered QoS) and starts the
+    /// thread. The ids returned are in the order of `topics`.
     pub fn start(
         path: &Path,
         topics: &[(&str, &str, OfferedQos)],
@@ -130,8 +131,10 @@ fn run(mut w: BagWriter, rx: mpsc::Receiver<Item>) -> Result<Recorded, BagError>
 }
 
 /// Writes the bag of one offline prediction (`lunar-dust predict --record`): the touchdown as
-/// the node's inputs would carry it (velocity and attitude stamped `t0_s`) and the prediction
-/// and histogram exactly as the node publishes them, at `t0_s` plus the prediction's wall time.
+/// the node's inputs would carry it (velocity and attitude stamped `t0_s`), and exactly what the
+/// node publishes for it: the run started (status topic) at `t0_s`, the prediction and
+/// histogram at `t0_s` plus the prediction's wall time. `path` is a `.mcap` file or a bag
+/// directory ([`super::write::bag_layout`]).
 pub fn write_offline(
     path: &Path,
     topics: &crate::ros::config::Topics,
@@ -156,6 +159,7 @@ pub fn write_offline(
         defs::HEIGHT_HISTOGRAM,
         OfferedQos::LATCHED,
     )?;
+    let status = w.add_topic(&topics.status, defs::PREDICTOR_STATUS, OfferedQos::DEFAULT)?;
     let stamp = Time::from_secs_f64(t0_s);
     let header = Header {
         stamp,
@@ -175,23 +179,24 @@ pub fn write_offline(
         w: qw,
     };
     let t0_ns = super::ns_from_s(t0_s);
-    w.write_msg(
-        vel,
-        t0_ns,
-        &TwistStamped {
-            header: header.clone(),
-            twist: Twist {
-                linear: velocity,
-                angular: Vector3::default(),
-            },
-        },
-    )?;
+    // The attitude first: a velocity before any attitude is refused as missing one.
     w.write_msg(
         att,
         t0_ns,
         &QuaternionStamped {
-            header,
+            header: header.clone(),
             quaternion: attitude,
+        },
+    )?;
+    w.write_msg(
+        vel,
+        t0_ns,
+        &TwistStamped {
+            header,
+            twist: Twist {
+                linear: velocity,
+                angular: Vector3::default(),
+            },
         },
     )?;
     let job = crate::ros::input::Candidate {
@@ -200,15 +205,24 @@ pub fn write_offline(
         velocity,
         attitude,
     };
-    let (msg, h) = crate::ros::gate::outcome_messages(
+    w.write_msg(
+        status,
+        t0_ns,
+        &crate::ros::gate::predicting_message(&job, "", frame_id),
+    )?;
+    let t1_ns = super::ns_from_s(t0_s + prediction.wall_time_s);
+    match crate::ros::gate::outcome_messages(
         &job,
         &crate::ros::gate::Outcome::dem(Ok(prediction.clone()), String::new()),
         frame_id,
-    );
-    let t1_ns = super::ns_from_s(t0_s + prediction.wall_time_s);
-    w.write_msg(pred, t1_ns, &msg)?;
-    if let Some(h) = h {
-        w.write_msg(hist, t1_ns, &h)?;
+    ) {
+        Ok((msg, h)) => {
+            w.write_msg(pred, t1_ns, &msg)?;
+            if let Some(h) = h {
+                w.write_msg(hist, t1_ns, &h)?;
+            }
+        }
+        Err(failed) => w.write_msg(status, t1_ns, &failed)?,
     }
     w.finish()
 }

@@ -18,10 +18,12 @@ use super::{BagError, cdr, ns_from_s, s_from_ns};
 use crate::predict::{Overrides, Prediction, Predictor};
 use crate::ros::config::{NodeConfig, TouchdownModel};
 use crate::ros::definitions as defs;
-use crate::ros::gate::{AtlasPath, Gate, Input, Outcome, outcome_messages, rejection_message};
+use crate::ros::gate::{
+    AtlasPath, Gate, Input, Outcome, outcome_messages, predicting_message, rejection_message,
+};
 use crate::ros::input::Candidate;
 use crate::ros::msgs::{
-    DustPrediction, HeightHistogram, QuaternionStamped, Range, RangeWithoutVariance, TwistStamped,
+    DustPrediction, PredictorStatus, QuaternionStamped, Range, RangeWithoutVariance, TwistStamped,
 };
 
 /// `/old=/new`: the bag's `/old` is read as the node's `/new`.
@@ -61,15 +63,25 @@ pub struct InputTopic {
     pub first_error: Option<String>,
 }
 
-/// One prediction-topic message the replay published.
+/// One answer the replay published on the prediction topic (with its histogram).
 #[derive(Clone, Debug)]
 pub struct ReplayRow {
     /// When, s after the bag's first message.
     pub bag_time_s: f64,
-    /// The message as published.
+    /// The message as published (status OK: the prediction topic carries valid answers only).
     pub message: DustPrediction,
-    /// The full prediction when it ran (cloud top, fit, wall time...).
+    /// The full prediction (cloud top, fit, wall time...).
     pub prediction: Option<Prediction>,
+}
+
+/// One message the replay published on the status topic: a refusal, a DEM run started, a
+/// failure.
+#[derive(Clone, Debug)]
+pub struct StatusRow {
+    /// When, s after the bag's first message.
+    pub bag_time_s: f64,
+    /// The message as published.
+    pub message: PredictorStatus,
 }
 
 /// What a replay did.
@@ -83,8 +95,10 @@ pub struct ReplayReport {
     pub inputs: Vec<InputTopic>,
     /// Topics of the bag not used: name and message count.
     pub skipped_topics: Vec<(String, usize)>,
-    /// Prediction-topic messages, in order.
+    /// Answers (prediction-topic messages), in order.
     pub rows: Vec<ReplayRow>,
+    /// Status-topic messages, in order.
+    pub statuses: Vec<StatusRow>,
     /// Inputs refused by the node's rules (published or not).
     pub rejected_inputs: u64,
     /// Where a damaged bag stopped being readable.
@@ -107,29 +121,43 @@ pub struct ReplayOptions {
 /// The messages the replay writes, and its rows.
 struct Writes<'a> {
     out: &'a mut BagWriter,
+    frame_id: &'a str,
     pred_id: TopicId,
     hist_id: TopicId,
+    status_id: TopicId,
+    t0_s: f64,
     rows: &'a mut Vec<ReplayRow>,
+    statuses: &'a mut Vec<StatusRow>,
 }
 
 impl Writes<'_> {
-    fn write(
-        &mut self,
-        msg: &DustPrediction,
-        hist: Option<&HeightHistogram>,
-        t_s: f64,
-        bag_time_s: f64,
-        prediction: Option<Prediction>,
-    ) -> Result<(), BagError> {
-        let t_ns = ns_from_s(t_s);
-        self.out.write_msg(self.pred_id, t_ns, msg)?;
-        if let Some(h) = hist {
-            self.out.write_msg(self.hist_id, t_ns, h)?;
+    /// Writes what a finished prediction publishes at `t_s`: the answer and its histogram, or
+    /// a failure on the status topic.
+    fn outcome(&mut self, job: &Candidate, outcome: &Outcome, t_s: f64) -> Result<(), BagError> {
+        match outcome_messages(job, outcome, self.frame_id) {
+            Ok((msg, hist)) => {
+                let t_ns = ns_from_s(t_s);
+                self.out.write_msg(self.pred_id, t_ns, &msg)?;
+                if let Some(h) = &hist {
+                    self.out.write_msg(self.hist_id, t_ns, h)?;
+                }
+                self.rows.push(ReplayRow {
+                    bag_time_s: t_s - self.t0_s,
+                    message: msg,
+                    prediction: outcome.prediction.clone().ok(),
+                });
+                Ok(())
+            }
+            Err(status) => self.status(status, t_s),
         }
-        self.rows.push(ReplayRow {
-            bag_time_s,
-            message: msg.clone(),
-            prediction,
+    }
+
+    /// Writes a status-topic message at `t_s`.
+    fn status(&mut self, msg: PredictorStatus, t_s: f64) -> Result<(), BagError> {
+        self.out.write_msg(self.status_id, ns_from_s(t_s), &msg)?;
+        self.statuses.push(StatusRow {
+            bag_time_s: t_s - self.t0_s,
+            message: msg,
         });
         Ok(())
     }
@@ -160,15 +188,17 @@ impl DemModel {
         options: &ReplayOptions,
         t_end_s: f64,
         progress: &mut dyn FnMut(ReplayProgress),
-        bag_time: &dyn Fn(f64) -> f64,
-    ) {
+        writes: &mut Writes,
+    ) -> Result<(), BagError> {
         if self.running.is_some() {
             self.pending = Some(job);
+            Ok(())
         } else {
-            self.start(job, now_s, predictor, options, t_end_s, progress, bag_time);
+            self.start(job, now_s, predictor, options, t_end_s, progress, writes)
         }
     }
 
+    /// Starts `job` at `now_s`: the worker publishes that it runs, then runs it.
     #[allow(clippy::too_many_arguments)]
     fn start(
         &mut self,
@@ -178,8 +208,9 @@ impl DemModel {
         options: &ReplayOptions,
         t_end_s: f64,
         progress: &mut dyn FnMut(ReplayProgress),
-        bag_time: &dyn Fn(f64) -> f64,
-    ) {
+        writes: &mut Writes,
+    ) -> Result<(), BagError> {
+        writes.status(predicting_message(&job.0, &job.1, writes.frame_id), now_s)?;
         if let Some(d) = options.dem_duration_s {
             if now_s + d > t_end_s {
                 // The node would not finish it within the recording: nothing to run.
@@ -188,11 +219,11 @@ impl DemModel {
                     result: Err("not finished within the recording".into()),
                     done_s: now_s + d,
                 });
-                return;
+                return Ok(());
             }
         }
         progress(ReplayProgress::Predicting {
-            bag_time_s: bag_time(now_s),
+            bag_time_s: now_s - writes.t0_s,
         });
         let t = Instant::now();
         let result = predictor
@@ -206,6 +237,7 @@ impl DemModel {
             result,
             done_s: now_s + d,
         });
+        Ok(())
     }
 }
 
@@ -376,6 +408,11 @@ impl ReplayPlan {
             defs::HEIGHT_HISTOGRAM,
             OfferedQos::LATCHED,
         )?;
+        let status_id = out.add_topic(
+            &cfg.topics.status,
+            defs::PREDICTOR_STATUS,
+            OfferedQos::DEFAULT,
+        )?;
 
         let mut inputs: Vec<InputTopic> = Vec::new();
         let mut input_of = vec![usize::MAX; self.bag.topics.len()];
@@ -394,8 +431,8 @@ impl ReplayPlan {
         let used: Vec<_> = self.inputs().collect();
         let t0_ns = used.first().map_or(0, |(m, _)| m.log_time_ns);
         let t_end_ns = used.last().map_or(0, |(m, _)| m.log_time_ns);
-        let bag_time = |t_s: f64| t_s - s_from_ns(t0_ns);
         let mut rows = Vec::new();
+        let mut statuses = Vec::new();
 
         let atlas = match &cfg.atlas {
             Some(path) => Some(
@@ -412,9 +449,13 @@ impl ReplayPlan {
         let mut dem = DemModel::default();
         let mut writes = Writes {
             out: &mut out,
+            frame_id: &cfg.frame_id,
             pred_id,
             hist_id,
+            status_id,
+            t0_s: s_from_ns(t0_ns),
             rows: &mut rows,
+            statuses: &mut statuses,
         };
         let mut run_due = |gate: &mut Gate,
                            until_s: f64,
@@ -436,23 +477,10 @@ impl ReplayPlan {
                         if r.done_s <= t_end_s
                             && !(atlas.is_some() && gate.superseded(&r.job.0.touchdown))
                         {
-                            let (msg, hist) = outcome_messages(
-                                &r.job.0,
-                                &Outcome::dem(r.result.clone(), r.job.1.clone()),
-                                &cfg.frame_id,
-                            );
-                            writes.write(&msg, hist.as_ref(), t, bag_time(t), r.result.ok())?;
+                            writes.outcome(&r.job.0, &Outcome::dem(r.result, r.job.1), t)?;
                         }
                         if let Some(job) = dem.pending.take() {
-                            dem.start(
-                                job,
-                                t,
-                                predictor,
-                                &self.options,
-                                t_end_s,
-                                progress,
-                                &bag_time,
-                            );
+                            dem.start(job, t, predictor, &self.options, t_end_s, progress, writes)?;
                         }
                     }
                     (Some(d), _) => {
@@ -461,14 +489,7 @@ impl ReplayPlan {
                         };
                         match atlas.as_ref().map(|a| a.answer(&job)) {
                             Some(Ok(outcome)) => {
-                                let (msg, hist) = outcome_messages(&job, &outcome, &cfg.frame_id);
-                                writes.write(
-                                    &msg,
-                                    hist.as_ref(),
-                                    d,
-                                    bag_time(d),
-                                    outcome.prediction.ok(),
-                                )?;
+                                writes.outcome(&job, &outcome, d)?;
                                 if cfg.refine_with_dem {
                                     dem.submit(
                                         (job, "refined by the DEM".into()),
@@ -477,8 +498,8 @@ impl ReplayPlan {
                                         &self.options,
                                         t_end_s,
                                         progress,
-                                        &bag_time,
-                                    );
+                                        writes,
+                                    )?;
                                 }
                             }
                             // Outside the atlas, or without one, the replay runs the due
@@ -488,18 +509,14 @@ impl ReplayPlan {
                                     Some(Err(why)) => format!("{why}: answered by the DEM"),
                                     _ => String::new(),
                                 };
+                                writes.status(predicting_message(&job, &note, &cfg.frame_id), d)?;
                                 progress(ReplayProgress::Predicting {
-                                    bag_time_s: bag_time(d),
+                                    bag_time_s: d - writes.t0_s,
                                 });
                                 let result = predictor
                                     .predict(&job.touchdown, &Overrides::default(), &mut |_| {})
                                     .map_err(|e| e.to_string());
-                                let (msg, hist) = outcome_messages(
-                                    &job,
-                                    &Outcome::dem(result.clone(), note),
-                                    &cfg.frame_id,
-                                );
-                                writes.write(&msg, hist.as_ref(), d, bag_time(d), result.ok())?;
+                                writes.outcome(&job, &Outcome::dem(result, note), d)?;
                             }
                         }
                     }
@@ -533,8 +550,7 @@ impl ReplayPlan {
             match decoded {
                 Ok(input) => {
                     if let Some(r) = gate.receive(input, now_s) {
-                        let msg = rejection_message(&r, &cfg.frame_id);
-                        writes.write(&msg, None, now_s, bag_time(now_s), None)?;
+                        writes.status(rejection_message(&r, &cfg.frame_id), now_s)?;
                     }
                 }
                 Err(e) => {
@@ -565,6 +581,7 @@ impl ReplayPlan {
             inputs,
             skipped_topics,
             rows,
+            statuses,
             rejected_inputs: gate.rejected(),
             damage: self.bag.damage.clone(),
             bag_duration_s: s_from_ns(t_end_ns.saturating_sub(t0_ns)),
@@ -603,15 +620,22 @@ impl ReplayReport {
         }
     }
 
-    /// Predictions that ran (status OK).
+    /// Predictions published (status OK: the prediction topic carries nothing else).
     pub fn predictions(&self) -> impl Iterator<Item = &ReplayRow> {
         self.rows
             .iter()
             .filter(|r| r.message.status == DustPrediction::STATUS_OK)
     }
 
-    /// The report as the CLI's `--json` prints it: the bag, the counts, the speed, and one row
-    /// per prediction-topic message.
+    /// Status-topic messages of `status` ([`PredictorStatus::REJECTED_INPUT`], ...).
+    pub fn statuses_of(&self, status: u8) -> impl Iterator<Item = &StatusRow> {
+        self.statuses
+            .iter()
+            .filter(move |r| r.message.status == status)
+    }
+
+    /// The report as the CLI's `--json` prints it: the bag, the counts, the speed, one row
+    /// per prediction-topic message and one per status-topic message.
     pub fn json(&self) -> serde_json::Value {
         let rows: Vec<_> = self
             .rows
@@ -630,10 +654,25 @@ impl ReplayReport {
                 })
             })
             .collect();
+        let statuses: Vec<_> = self
+            .statuses
+            .iter()
+            .map(|r| {
+                let v = &r.message.touchdown_velocity;
+                serde_json::json!({
+                    "bag_time_s": r.bag_time_s,
+                    "status": r.message.status,
+                    "kind": r.message.kind,
+                    "message": r.message.message,
+                    "touchdown_velocity_mps": [v.x, v.y, v.z],
+                })
+            })
+            .collect();
         serde_json::json!({
             "input": self.input,
             "output": self.output,
             "predictions": self.predictions().count(),
+            "statuses": statuses,
             "rejected_inputs": self.rejected_inputs,
             "damage": self.damage,
             "bag_duration_s": self.bag_duration_s,
@@ -676,44 +715,63 @@ impl ReplayReport {
             "\n{:>8} {:>7} {:>6} {:>9} {:>10} {:>7} {:>8} {:>7}  status",
             "bag t s", "v m/s", "ang °", "max h m", "cloud top", "peak N", "H mm", "wall s"
         );
-        for r in &self.rows {
-            let m = &r.message;
-            let v = m.touchdown_velocity;
+        // Answers and statuses in time order (a status first at the same time: a run is
+        // announced before its answer).
+        let mut order: Vec<(f64, usize, usize)> = self
+            .statuses
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (r.bag_time_s, 0, i))
+            .chain(
+                self.rows
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| (r.bag_time_s, 1, i)),
+            )
+            .collect();
+        order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+        let speed_angle = |v: &crate::ros::msgs::Vector3| {
             let speed = (v.x * v.x + v.y * v.y + v.z * v.z).sqrt();
             let angle = if speed > 0.0 {
                 (v.x.hypot(v.y)).atan2(-v.z).to_degrees()
             } else {
                 0.0
             };
-            match m.status {
-                DustPrediction::STATUS_OK => {
-                    let p = r.prediction.as_ref();
-                    let _ = writeln!(
-                        s,
-                        "{:>8.3} {:>7.3} {:>6.1} {:>9.3} {:>10.3} {:>7} {:>8.1} {:>7.1}  ok",
-                        r.bag_time_s,
-                        speed,
-                        angle,
-                        m.max_height_m,
-                        p.map_or(f64::NAN, |p| p.cloud_top_at_peak_m),
-                        m.peak_levitated_count,
-                        m.scale_height_m * 1e3,
-                        p.map_or(f64::NAN, |p| p.wall_time_s),
-                    );
-                }
-                st => {
-                    let what = if st == DustPrediction::STATUS_REJECTED_INPUT {
-                        "rejected"
-                    } else {
-                        "FAILED"
-                    };
-                    let _ = writeln!(
-                        s,
-                        "{:>8.3} {:>7.3} {:>6.1} {:>9} {:>10} {:>7} {:>8} {:>7}  {what}: {}",
-                        r.bag_time_s, speed, angle, "-", "-", "-", "-", "-", m.message
-                    );
-                }
+            (speed, angle)
+        };
+        for (_, which, i) in order {
+            if which == 1 {
+                let r = &self.rows[i];
+                let m = &r.message;
+                let (speed, angle) = speed_angle(&m.touchdown_velocity);
+                let p = r.prediction.as_ref();
+                let _ = writeln!(
+                    s,
+                    "{:>8.3} {:>7.3} {:>6.1} {:>9.3} {:>10.3} {:>7} {:>8.1} {:>7.1}  ok",
+                    r.bag_time_s,
+                    speed,
+                    angle,
+                    m.max_height_m,
+                    p.map_or(f64::NAN, |p| p.cloud_top_at_peak_m),
+                    m.peak_levitated_count,
+                    m.scale_height_m * 1e3,
+                    p.map_or(f64::NAN, |p| p.wall_time_s),
+                );
+                continue;
             }
+            let r = &self.statuses[i];
+            let m = &r.message;
+            let (speed, angle) = speed_angle(&m.touchdown_velocity);
+            let what = match m.status {
+                PredictorStatus::REJECTED_INPUT => "rejected",
+                PredictorStatus::PREDICTING => "predicting",
+                _ => "FAILED",
+            };
+            let _ = writeln!(
+                s,
+                "{:>8.3} {:>7.3} {:>6.1} {:>9} {:>10} {:>7} {:>8} {:>7}  {what} ({}): {}",
+                r.bag_time_s, speed, angle, "-", "-", "-", "-", "-", m.kind, m.message
+            );
         }
         let _ = writeln!(
             s,

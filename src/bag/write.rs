@@ -7,6 +7,13 @@
 //! hands it to the OS, so a process killed outright leaves every flushed chunk readable (only
 //! the summary is missing, which streaming readers do not need). Dropping the writer finishes
 //! the file, so an error that unwinds still leaves a complete bag.
+//!
+//! A path ending in `.mcap` is written as that one file. Any other path is a rosbag2 bag
+//! directory, as `ros2 bag record -s mcap -o DIR` writes it: `DIR/DIR_0.mcap` and, when the
+//! writer finishes, `DIR/metadata.yaml` ([`BagWriter::finish`]; rosbag2's
+//! `rosbag2_bagfile_information`, see `docs/ros2-mcap.md#bag-directories-and-metadatayaml`). A
+//! writer killed outright leaves the directory without `metadata.yaml`: the `.mcap` in it is
+//! readable as a bare file.
 
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -91,21 +98,85 @@ impl OfferedQos {
     }
 }
 
+/// The version of rosbag2's `metadata.yaml` written: 9 as Jazzy's rosbag2 writes it (QoS
+/// profiles as a YAML list, type hashes, custom data, the distribution), 5 as Humble's (QoS
+/// profiles as one YAML string, none of the rest).
+pub const METADATA_VERSION: u32 = if cfg!(feature = "humble") { 5 } else { 9 };
+
 /// A topic added to a [`BagWriter`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TopicId(usize);
 
-/// Writes one ROS 2 MCAP.
+/// One channel: its MCAP id, the last sequence number, and what `metadata.yaml` says of it.
+struct Channel {
+    id: u16,
+    seq: u32,
+    topic: String,
+    ty: String,
+    qos: OfferedQos,
+    type_hash: Option<String>,
+    count: u64,
+}
+
+/// Writes one ROS 2 MCAP, or a rosbag2 bag directory holding one.
 pub struct BagWriter {
     w: Option<mcap::Writer<BufWriter<File>>>,
     path: String,
-    channels: Vec<(u16, u32)>,
+    /// The bag directory, when the bag is one.
+    dir: Option<std::path::PathBuf>,
+    channels: Vec<Channel>,
     schemas: BTreeMap<String, u16>,
+    /// Earliest and latest log times, ns.
+    span_ns: Option<(u64, u64)>,
+}
+
+/// Where a bag at `path` goes: `(directory, .mcap file)`; no directory for a path ending in
+/// `.mcap`. A bag directory must not exist yet, or be empty (rosbag2 refuses to overwrite one).
+pub fn bag_layout(
+    path: &Path,
+) -> Result<(Option<std::path::PathBuf>, std::path::PathBuf), BagError> {
+    if path.extension().is_some_and(|x| x == "mcap") {
+        return Ok((None, path.to_path_buf()));
+    }
+    let name = path
+        .file_name()
+        .and_then(|n| n.to_str())
+        .filter(|n| !n.is_empty() && *n != "." && *n != "..")
+        .ok_or_else(|| {
+            BagError::Other(format!(
+                "{}: a bag directory needs a name (or give a FILE.mcap)",
+                path.display()
+            ))
+        })?;
+    if path.exists() {
+        let empty = path.is_dir()
+            && std::fs::read_dir(path)
+                .map_err(|source| BagError::Io {
+                    path: path.display().to_string(),
+                    source,
+                })?
+                .next()
+                .is_none();
+        if !empty {
+            return Err(BagError::Other(format!(
+                "{}: already exists; a bag directory is written only where none is (give a \
+                 new name, or a FILE.mcap)",
+                path.display()
+            )));
+        }
+    }
+    Ok((
+        Some(path.to_path_buf()),
+        path.join(format!("{name}_0.mcap")),
+    ))
 }
 
 impl BagWriter {
-    /// Creates (or truncates) `path`.
+    /// Creates (or truncates) `path`, a `.mcap` file; any other path is created as a rosbag2
+    /// bag directory ([`bag_layout`]).
     pub fn create(path: &Path) -> Result<Self, BagError> {
+        let (dir, path) = bag_layout(path)?;
+        let path = path.as_path();
         let p = path.display().to_string();
         if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
             std::fs::create_dir_all(dir).map_err(|source| BagError::Io {
@@ -139,9 +210,16 @@ impl BagWriter {
         Ok(BagWriter {
             w: Some(w),
             path: p,
+            dir,
             channels: Vec::new(),
             schemas: BTreeMap::new(),
+            span_ns: None,
         })
+    }
+
+    /// The `.mcap` file being written.
+    pub fn mcap_path(&self) -> &str {
+        &self.path
     }
 
     fn err(&self, source: mcap::McapError) -> BagError {
@@ -209,12 +287,21 @@ impl BagWriter {
         };
         let mut meta = BTreeMap::new();
         meta.insert("offered_qos_profiles".to_string(), qos.yaml());
-        if let Some(h) = type_hash.filter(|_| ROS_DISTRO != "humble") {
+        let type_hash = type_hash.filter(|_| ROS_DISTRO != "humble");
+        if let Some(h) = type_hash {
             meta.insert("topic_type_hash".to_string(), h.to_string());
         }
         let r = self.writer()?.add_channel(schema_id, topic, "cdr", &meta);
         let ch = r.map_err(|e| self.err(e))?;
-        self.channels.push((ch, 0));
+        self.channels.push(Channel {
+            id: ch,
+            seq: 0,
+            topic: topic.to_string(),
+            ty: ty.to_string(),
+            qos,
+            type_hash: type_hash.map(str::to_string),
+            count: 0,
+        });
         Ok(TopicId(self.channels.len() - 1))
     }
 
@@ -231,8 +318,8 @@ impl BagWriter {
                 .channels
                 .get_mut(topic.0)
                 .ok_or_else(|| BagError::Other(format!("unknown topic id {}", topic.0)))?;
-            c.1 = c.1.wrapping_add(1);
-            *c
+            c.seq = c.seq.wrapping_add(1);
+            (c.id, c.seq)
         };
         let header = mcap::records::MessageHeader {
             channel_id,
@@ -241,7 +328,13 @@ impl BagWriter {
             publish_time: publish_time_ns,
         };
         let r = self.writer()?.write_to_known_channel(&header, data);
-        r.map_err(|e| self.err(e))
+        r.map_err(|e| self.err(e))?;
+        self.channels[topic.0].count += 1;
+        self.span_ns = Some(match self.span_ns {
+            Some((a, b)) => (a.min(log_time_ns), b.max(log_time_ns)),
+            None => (log_time_ns, log_time_ns),
+        });
+        Ok(())
     }
 
     /// Serializes and writes `msg`, log time = publish time = `time_ns`.
@@ -264,8 +357,13 @@ impl BagWriter {
         r.map_err(|e| self.err(e))
     }
 
-    /// Writes the summary, indexes and footer, and syncs the file.
+    /// Writes the summary, indexes and footer, and syncs the file; in a bag directory, then
+    /// writes `metadata.yaml` beside it.
     pub fn finish(mut self) -> Result<(), BagError> {
+        self.finish_inner()
+    }
+
+    fn finish_inner(&mut self) -> Result<(), BagError> {
         let mut w = self
             .w
             .take()
@@ -278,6 +376,93 @@ impl BagWriter {
         file.sync_all().map_err(|source| BagError::Io {
             path: self.path.clone(),
             source,
-        })
+        })?;
+        let Some(dir) = &self.dir else {
+            return Ok(());
+        };
+        // Written whole, then renamed: a metadata.yaml is never half there.
+        let io = |path: &Path| {
+            let path = path.display().to_string();
+            move |source| BagError::Io { path, source }
+        };
+        let tmp = dir.join("metadata.yaml.tmp");
+        let final_path = dir.join("metadata.yaml");
+        std::fs::write(&tmp, self.metadata_yaml()).map_err(io(&tmp))?;
+        std::fs::rename(&tmp, &final_path).map_err(io(&final_path))?;
+        if let Ok(d) = File::open(dir) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+
+    /// The `metadata.yaml` of this bag as rosbag2 writes it for its MCAP storage (version
+    /// [`METADATA_VERSION`]): one file, its topics with their message counts, offered QoS and
+    /// (Jazzy) type hashes; no rosbag2 compression (MCAP compresses its chunks itself).
+    pub fn metadata_yaml(&self) -> String {
+        use std::fmt::Write as _;
+        let q = |s: &str| serde_json::to_string(s).unwrap_or_else(|_| "\"\"".into());
+        let file_name = Path::new(&self.path)
+            .file_name()
+            .map_or(String::new(), |n| n.to_string_lossy().into_owned());
+        let (start, end) = self.span_ns.unwrap_or((0, 0));
+        let duration = end - start;
+        let total: u64 = self.channels.iter().map(|c| c.count).sum();
+        let jazzy = METADATA_VERSION >= 9;
+        let mut y = String::new();
+        let _ = writeln!(y, "rosbag2_bagfile_information:");
+        let _ = writeln!(y, "  version: {METADATA_VERSION}");
+        let _ = writeln!(y, "  storage_identifier: mcap");
+        let _ = writeln!(y, "  duration:\n    nanoseconds: {duration}");
+        let _ = writeln!(y, "  starting_time:\n    nanoseconds_since_epoch: {start}");
+        let _ = writeln!(y, "  message_count: {total}");
+        if self.channels.is_empty() {
+            let _ = writeln!(y, "  topics_with_message_count: []");
+        } else {
+            let _ = writeln!(y, "  topics_with_message_count:");
+        }
+        for c in &self.channels {
+            let _ = writeln!(y, "    - topic_metadata:");
+            let _ = writeln!(y, "        name: {}", q(&c.topic));
+            let _ = writeln!(y, "        type: {}", q(&c.ty));
+            let _ = writeln!(y, "        serialization_format: cdr");
+            if jazzy {
+                let _ = writeln!(y, "        offered_qos_profiles:");
+                for line in c.qos.yaml().lines() {
+                    let _ = writeln!(y, "          {line}");
+                }
+                let hash = c.type_hash.as_deref().unwrap_or("");
+                let _ = writeln!(y, "        type_description_hash: {}", q(hash));
+            } else {
+                let _ = writeln!(y, "        offered_qos_profiles: {}", q(&c.qos.yaml()));
+            }
+            let _ = writeln!(y, "      message_count: {}", c.count);
+        }
+        let _ = writeln!(y, "  compression_format: \"\"");
+        let _ = writeln!(y, "  compression_mode: \"\"");
+        let _ = writeln!(y, "  relative_file_paths:\n    - {}", q(&file_name));
+        let _ = writeln!(y, "  files:");
+        let _ = writeln!(y, "    - path: {}", q(&file_name));
+        let _ = writeln!(
+            y,
+            "      starting_time:\n        nanoseconds_since_epoch: {start}"
+        );
+        let _ = writeln!(y, "      duration:\n        nanoseconds: {duration}");
+        let _ = writeln!(y, "      message_count: {total}");
+        if jazzy {
+            let _ = writeln!(y, "  custom_data: ~");
+            let _ = writeln!(y, "  ros_distro: {ROS_DISTRO}");
+        }
+        y
+    }
+}
+
+impl Drop for BagWriter {
+    /// An unfinished writer (an error unwound past it) finishes its bag as far as it got.
+    fn drop(&mut self) {
+        if self.w.is_some() {
+            if let Err(e) = self.finish_inner() {
+                tracing::error!("finishing {}: {e}", self.path);
+            }
+        }
     }
 }

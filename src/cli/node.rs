@@ -18,9 +18,11 @@ pub struct NodeArgs {
     /// Override the configuration's domain id.
     #[arg(long)]
     pub domain_id: Option<u16>,
-    /// Record every input and output topic to this ROS 2 bag (MCAP); SIGINT/SIGTERM
-    /// finish it, and after a kill all but the last half second stays readable.
-    #[arg(long, value_name = "FILE.mcap")]
+    /// Record every input and output topic to this ROS 2 bag: a new rosbag2 bag directory
+    /// (DIR/DIR_0.mcap, and DIR/metadata.yaml once SIGINT/SIGTERM finish it), or one MCAP file
+    /// for a path ending in .mcap. After a kill all but the last half second of the .mcap stays
+    /// readable.
+    #[arg(long, value_name = "DIR|FILE.mcap")]
     pub record: Option<PathBuf>,
 }
 

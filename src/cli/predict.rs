@@ -29,10 +29,12 @@ pub struct PredictArgs {
     /// --config): the same answer as `atlas query`, in milliseconds.
     #[arg(long, value_name = "FILE")]
     pub atlas: Option<PathBuf>,
-    /// Also write the run as a ROS 2 bag (MCAP): the touchdown on the node's input topics
-    /// and the prediction and histogram exactly as the node would publish them.
+    /// Also write the run as a ROS 2 bag: the touchdown on the node's input topics and the
+    /// status, prediction and histogram exactly as the node would publish them. A path ending
+    /// in .mcap is one MCAP file; any other is a new rosbag2 bag directory (DIR/DIR_0.mcap and
+    /// DIR/metadata.yaml).
     #[cfg(feature = "bag")]
-    #[arg(long, value_name = "FILE.mcap")]
+    #[arg(long, value_name = "DIR|FILE.mcap")]
     pub record: Option<PathBuf>,
 }
 
@@ -43,6 +45,11 @@ pub fn run(a: PredictArgs) -> Result<()> {
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0.0, |d| d.as_secs_f64());
     let cfg = load(&a.config)?;
+    // A bag directory that exists already is refused before the run, not after it.
+    #[cfg(feature = "bag")]
+    if let Some(path) = &a.record {
+        lunar_dust::bag::write::bag_layout(path)?;
+    }
     if let Some(file) = &a.atlas {
         return from_atlas(&a, file, &cfg);
     }

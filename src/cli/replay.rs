@@ -19,8 +19,10 @@ use super::progress::{Bars, bar};
 pub struct ReplayArgs {
     /// The recorded bag (an .mcap file, or a rosbag2 directory holding one).
     pub input: PathBuf,
-    /// Bag to write: the inputs, the predictions and the histograms.
-    #[arg(long, value_name = "OUTPUT.mcap")]
+    /// Bag to write: the inputs, and the predictions, histograms and statuses the node would
+    /// publish. A path ending in .mcap is one MCAP file; any other is a new rosbag2 bag
+    /// directory (DIR/DIR_0.mcap and DIR/metadata.yaml).
+    #[arg(long, value_name = "DIR|OUTPUT.mcap")]
     pub out: PathBuf,
     /// Node configuration (topics, touchdown model, thresholds, rate, input limits, the
     /// landing configuration).
@@ -62,7 +64,8 @@ pub fn run(a: ReplayArgs) -> Result<()> {
             a.out.display()
         );
     }
-    // The bag is checked before the (possibly long) bed load.
+    // The bags are checked before the (possibly long) bed load.
+    lunar_dust::bag::write::bag_layout(&a.out)?;
     let mut plan = ReplayPlan::open(&a.input, &cfg, &remap)?;
     if let Some(d) = a.dem_duration_s {
         if !(d.is_finite() && d >= 0.0) {

@@ -26,6 +26,12 @@ pub(super) fn latched_qos() -> QosProfile {
         .history(History::KeepLast { depth: 1 })
 }
 
+/// The status topic: reliable, volatile, keep last 10 (every refusal, run started and failure
+/// is an event, not a state; a late subscriber needs none of them).
+pub(super) fn status_qos() -> QosProfile {
+    diagnostics_qos()
+}
+
 /// Diagnostics: reliable, volatile, keep last 10 (as ROS's diagnostic aggregator expects).
 pub(super) fn diagnostics_qos() -> QosProfile {
     QosProfile::publisher_default().history(History::KeepLast { depth: 10 })

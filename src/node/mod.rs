@@ -1,6 +1,7 @@
-//! The ROS 2 node over DDS (ros2-client): subscriptions to the lander's state, a prediction worker on its own thread
-//! (the DEM runs on rayon inside it), publications of predictions, histograms and 1 Hz
-//! diagnostics. The tokio side only moves messages and decides when to predict, so it stays
+//! The ROS 2 node over DDS (ros2-client): subscriptions to the lander's state, a prediction
+//! worker on its own thread (the DEM runs on rayon inside it), publications of valid answers
+//! (predictions and histograms, latched), of everything else (refusals, runs started,
+//! failures) on the status topic, and of 1 Hz diagnostics. The tokio side only moves messages and decides when to predict, so it stays
 //! responsive while a prediction runs.
 
 mod dds;
@@ -16,7 +17,7 @@ use ros2_client::{Context, MessageTypeName, Name, NodeName, NodeOptions, QosProf
 use tokio::sync::mpsc;
 
 pub use dds::participant;
-use dds::{diagnostics_qos, input_qos, latched_qos};
+use dds::{diagnostics_qos, input_qos, latched_qos, status_qos};
 use worker::{Job, Slot, WorkerEvent, WorkerState, spawn_worker};
 
 use crate::bag::record::Recorder;
@@ -25,10 +26,13 @@ use crate::bag::write::{OfferedQos, TopicId};
 use crate::config::LandingConfig;
 use crate::ros::config::{NodeConfig, split_topic};
 use crate::ros::definitions as defs;
-use crate::ros::gate::{AtlasPath, Gate, Input, Outcome, outcome_messages, rejection_message};
+use crate::ros::diagnostics::{AtlasState, Diagnostics, InputTopic};
+use crate::ros::gate::{
+    AtlasPath, Gate, Input, Outcome, outcome_messages, predicting_message, rejection_message,
+};
 use crate::ros::msgs::{
-    DiagnosticArray, DiagnosticStatus, DustPrediction, Header, HeightHistogram, KeyValue,
-    QuaternionStamped, Range, Time, TwistStamped,
+    DiagnosticArray, DustPrediction, Header, HeightHistogram, PredictorStatus, QuaternionStamped,
+    Range, Time, TwistStamped,
 };
 
 /// The node's ROS name.
@@ -59,16 +63,6 @@ fn forward<M>(
     });
 }
 
-/// Counters and last values for the diagnostics.
-#[derive(Default)]
-struct Stats {
-    predictions: u64,
-    atlas_answers: u64,
-    superseded: u64,
-    last_input: Option<Instant>,
-    last_prediction_wall_s: Option<f64>,
-}
-
 /// The recording of a run: every input as received, every output as published.
 struct Recording {
     rec: Recorder,
@@ -77,6 +71,7 @@ struct Recording {
     altitude: TopicId,
     prediction: TopicId,
     histogram: TopicId,
+    status: TopicId,
     diagnostics: TopicId,
 }
 
@@ -94,6 +89,7 @@ impl Recording {
                     defs::HEIGHT_HISTOGRAM,
                     OfferedQos::LATCHED,
                 ),
+                (&t.status, defs::PREDICTOR_STATUS, OfferedQos::DEFAULT),
                 (&t.diagnostics, defs::DIAGNOSTIC_ARRAY, OfferedQos::DEFAULT),
             ],
         )
@@ -105,7 +101,8 @@ impl Recording {
             altitude: ids[2],
             prediction: ids[3],
             histogram: ids[4],
-            diagnostics: ids[5],
+            status: ids[5],
+            diagnostics: ids[6],
         })
     }
 
@@ -118,6 +115,15 @@ impl Recording {
     }
 }
 
+/// Which input `m` is, and its stamp.
+fn input_topic(m: &Input) -> (InputTopic, Time) {
+    match m {
+        Input::Velocity(v) => (InputTopic::Velocity, v.header.stamp),
+        Input::Attitude(a) => (InputTopic::Attitude, a.header.stamp),
+        Input::Altitude(r) => (InputTopic::Altitude, r.header.stamp),
+    }
+}
+
 fn now_ns() -> u64 {
     let d = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
@@ -126,7 +132,7 @@ fn now_ns() -> u64 {
 }
 
 /// Runs the node until `shutdown` resolves. Returns after the worker has stopped and the
-/// recording (if `record` names a file) is finished.
+/// recording (if `record` names a file or bag directory) is finished.
 pub async fn run(
     cfg: NodeConfig,
     record: Option<&Path>,
@@ -160,7 +166,7 @@ pub async fn run(
         .with_context(|| format!("topic {name}"))
     };
     let t = &cfg.topics;
-    let (iq, lq, dq) = (input_qos(), latched_qos(), diagnostics_qos());
+    let (iq, lq, sq, dq) = (input_qos(), latched_qos(), status_qos(), diagnostics_qos());
     let vel_topic = topic(&node, &t.velocity, "geometry_msgs", "TwistStamped", &iq)?;
     let att_topic = topic(
         &node,
@@ -184,6 +190,7 @@ pub async fn run(
         "HeightHistogram",
         &lq,
     )?;
+    let status_topic = topic(&node, &t.status, "lunar_dust_msgs", "PredictorStatus", &sq)?;
     let diag_topic = topic(
         &node,
         &t.diagnostics,
@@ -196,6 +203,7 @@ pub async fn run(
     let alt_sub = node.create_subscription::<Range>(&alt_topic, Some(iq.clone()))?;
     let pred_pub = node.create_publisher::<DustPrediction>(&pred_topic, Some(lq.clone()))?;
     let hist_pub = node.create_publisher::<HeightHistogram>(&hist_topic, Some(lq.clone()))?;
+    let status_pub = node.create_publisher::<PredictorStatus>(&status_topic, Some(sq.clone()))?;
     let diag_pub = node.create_publisher::<DiagnosticArray>(&diag_topic, Some(dq.clone()))?;
 
     // Each subscription streams into one channel from its own task.
@@ -205,32 +213,26 @@ pub async fn run(
     forward(alt_sub, "altitude", Input::Altitude, in_tx);
 
     let mut gate = Gate::new(&cfg, &landing);
-    // The atlas answers at once; a bad one leaves the node on the DEM path, saying why.
-    let mut atlas_error: Option<String> = None;
-    let atlas = cfg.atlas.as_ref().and_then(|path| {
-        match AtlasPath::load(path, &landing, &cfg.predictor_config.display().to_string()) {
-            Ok(a) => {
-                tracing::info!("{NODE_NAME}: atlas {}", path.display());
-                Some(a)
-            }
-            Err(e) => {
-                tracing::error!("{e}; answering with the DEM only");
-                atlas_error = Some(e);
-                None
-            }
-        }
+    let mut diag = Diagnostics::new(NODE_NAME, &cfg, record);
+    // The atlas loads off the async threads (diagnostics say so meanwhile); due inputs wait
+    // for it. A bad one leaves the node on the DEM path, saying why.
+    let mut atlas: Option<AtlasPath> = None;
+    let mut atlas_load = cfg.atlas.clone().map(|path| {
+        let landing = landing.clone();
+        let what = cfg.predictor_config.display().to_string();
+        tokio::task::spawn_blocking(move || AtlasPath::load(&path, &landing, &what))
     });
     let slot = Arc::new((Mutex::new(Slot::default()), Condvar::new()));
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
     let worker = spawn_worker(landing, slot.clone(), ev_tx);
 
-    // Publishes (and records) a prediction-topic message, and the histogram if there is one.
-    let publish = |msg: DustPrediction, hist: Option<HeightHistogram>, what: &str| {
+    // Publishes (and records) an answer on the prediction topic, and its histogram.
+    let publish = |msg: DustPrediction, hist: Option<HeightHistogram>| {
         if let Some(r) = &recording {
             r.rec.record(r.prediction, now_ns(), &msg);
         }
         if let Err(e) = pred_pub.publish(msg) {
-            tracing::warn!("publishing {what}: {e:?}");
+            tracing::warn!("publishing a prediction: {e:?}");
         }
         if let Some(h) = hist {
             if let Some(r) = &recording {
@@ -241,6 +243,26 @@ pub async fn run(
             }
         }
     };
+    // Publishes (and records) a refusal, a run started or a failure on the status topic.
+    let publish_status = |msg: PredictorStatus| {
+        if let Some(r) = &recording {
+            r.rec.record(r.status, now_ns(), &msg);
+        }
+        if let Err(e) = status_pub.publish(msg) {
+            tracing::warn!("publishing a status: {e:?}");
+        }
+    };
+    // A failure of the node itself (no bed, no atlas): stamped now, no touchdown concerned.
+    let node_failure = |kind: &str, message: &str| PredictorStatus {
+        header: Header {
+            stamp: Time::now(),
+            frame_id: cfg.frame_id.clone(),
+        },
+        status: PredictorStatus::FAILED,
+        kind: kind.into(),
+        message: message.into(),
+        ..Default::default()
+    };
     // Hands a job to the DEM worker; a newer one replaces a pending one.
     let to_dem = |job: Job| {
         let (lock, cv) = &*slot;
@@ -248,8 +270,6 @@ pub async fn run(
         cv.notify_one();
     };
 
-    let mut stats = Stats::default();
-    let mut state = WorkerState::LoadingBed;
     let mut diag_tick = tokio::time::interval(Duration::from_secs(1));
     // Starts the pending prediction when it is due: on each input and when the rate limit
     // expires, so the node starts a job at the instant a replay of its recording would
@@ -258,115 +278,134 @@ pub async fn run(
     // without, a job is handed over only to a free worker, so none is dropped, and while one
     // runs newer touchdowns replace each other in the gate.
     let mut in_flight = false;
-    let start_due = |gate: &mut Gate, now_ns: u64, in_flight: &mut bool, stats: &mut Stats| {
-        let Some(c) = gate.start(s_from_ns(now_ns)) else {
-            return;
-        };
-        match atlas.as_ref().map(|a| a.answer(&c)) {
-            Some(Ok(outcome)) => {
-                stats.atlas_answers += 1;
-                let (msg, hist) = outcome_messages(&c, &outcome, &cfg.frame_id);
-                publish(msg, hist, "an atlas answer");
-                if cfg.refine_with_dem {
-                    to_dem((c, "refined by the DEM".into()));
-                    *in_flight = true;
+    macro_rules! start_due {
+        ($now_ns:expr) => {
+            if let Some(c) = gate.start(s_from_ns($now_ns)) {
+                match atlas.as_ref().map(|a| a.answer(&c)) {
+                    Some(Ok(outcome)) => {
+                        let wall = outcome.prediction.as_ref().map_or(0.0, |p| p.wall_time_s);
+                        diag.succeeded(
+                            DustPrediction::SOURCE_ATLAS,
+                            wall,
+                            true,
+                            s_from_ns(now_ns()),
+                        );
+                        match outcome_messages(&c, &outcome, &cfg.frame_id) {
+                            Ok((msg, hist)) => publish(msg, hist),
+                            Err(status) => publish_status(status),
+                        }
+                        if cfg.refine_with_dem {
+                            to_dem((c, "refined by the DEM".into()));
+                            in_flight = true;
+                        }
+                    }
+                    Some(Err(why)) => {
+                        to_dem((c, format!("{why}: answered by the DEM")));
+                        in_flight = true;
+                    }
+                    None => {
+                        to_dem((c, String::new()));
+                        in_flight = true;
+                    }
                 }
             }
-            Some(Err(why)) => {
-                to_dem((c, format!("{why}: answered by the DEM")));
-                *in_flight = true;
-            }
-            None => {
-                to_dem((c, String::new()));
-                *in_flight = true;
-            }
-        }
-    };
+        };
+    }
     tokio::pin!(shutdown);
     loop {
         // With an atlas every due input is answered; without, only when the DEM is free.
-        let ready = atlas.is_some() || (state == WorkerState::Idle && !in_flight);
+        // While the atlas loads, due inputs wait for it.
+        let ready = atlas_load.is_none()
+            && (atlas.is_some() || (diag.worker == WorkerState::Idle && !in_flight));
         let due_in = gate
             .due_s()
             .filter(|_| ready)
             .map(|d| Duration::from_secs_f64((d - s_from_ns(now_ns())).clamp(0.0, 3600.0)));
         tokio::select! {
             _ = &mut shutdown => break,
+            loaded = async {
+                match atlas_load.as_mut() {
+                    Some(h) => h.await,
+                    None => std::future::pending().await,
+                }
+            }, if atlas_load.is_some() => {
+                atlas_load = None;
+                match loaded.map_err(|e| format!("loading the atlas: {e}")).and_then(|r| r) {
+                    Ok(a) => {
+                        if let Some(p) = &cfg.atlas {
+                            tracing::info!("{NODE_NAME}: atlas {}", p.display());
+                        }
+                        atlas = Some(a);
+                        diag.atlas = AtlasState::Ready;
+                    }
+                    Err(e) => {
+                        tracing::error!("{e}; answering with the DEM only");
+                        publish_status(node_failure(KIND_ATLAS_UNAVAILABLE, &e));
+                        diag.atlas = AtlasState::Failed(e);
+                    }
+                }
+            }
             Some(m) = in_rx.recv() => {
                 // One clock reading for the rules and the recording, so a replay of the
                 // recording decides exactly as the node did.
                 let t_ns = now_ns();
-                stats.last_input = Some(Instant::now());
+                let (which, stamp) = input_topic(&m);
+                diag.input(which, stamp, s_from_ns(t_ns));
                 if let Some(r) = &recording {
                     r.input(&m, t_ns);
                 }
                 if let Some(r) = gate.receive(m, s_from_ns(t_ns)) {
-                    tracing::warn!("input rejected: {}", r.message);
-                    publish(rejection_message(&r, &cfg.frame_id), None, "a rejection");
+                    tracing::warn!("input rejected ({}): {}", r.kind, r.message);
+                    publish_status(rejection_message(&r, &cfg.frame_id));
                 }
                 if ready {
-                    start_due(&mut gate, t_ns, &mut in_flight, &mut stats);
+                    start_due!(t_ns);
                 }
             }
             Some(ev) = ev_rx.recv() => match ev {
                 WorkerEvent::State(s) => {
                     if let WorkerState::Failed(e) = &s {
                         tracing::error!("{e}");
+                        publish_status(node_failure(KIND_BED_UNAVAILABLE, e));
                     }
-                    state = s;
+                    diag.worker = s;
+                }
+                WorkerEvent::Started((job, note)) => {
+                    publish_status(predicting_message(&job, &note, &cfg.frame_id));
                 }
                 WorkerEvent::Done((job, note), r, wall) => {
                     in_flight = false;
-                    stats.last_prediction_wall_s = Some(wall);
+                    // A refinement is published only while its touchdown is still the latest.
+                    let superseded = atlas.is_some() && gate.superseded(&job.touchdown);
                     match &*r {
                         Ok(p) => {
-                            stats.predictions += 1;
+                            diag.succeeded(DustPrediction::SOURCE_DEM, wall, !superseded, s_from_ns(now_ns()));
                             tracing::info!("DEM prediction: max height {:.3} m, peak {} grains, {:.1} s", p.max_height_m, p.peak_levitated_count, wall);
                         }
-                        Err(e) => tracing::error!("prediction failed: {e}"),
+                        Err(e) => {
+                            diag.failed(e);
+                            tracing::error!("prediction failed: {e}");
+                        }
                     }
-                    // A refinement is published only while its touchdown is still the latest.
-                    if atlas.is_some() && gate.superseded(&job.touchdown) {
-                        stats.superseded += 1;
+                    if superseded {
                         tracing::info!("DEM refinement superseded by a newer touchdown: not published");
                     } else {
-                        let (msg, hist) = outcome_messages(&job, &Outcome::dem(*r, note), &cfg.frame_id);
-                        publish(msg, hist, "a prediction");
+                        match outcome_messages(&job, &Outcome::dem(*r, note), &cfg.frame_id) {
+                            Ok((msg, hist)) => publish(msg, hist),
+                            Err(status) => publish_status(status),
+                        }
                     }
                 }
             },
             _ = tokio::time::sleep(due_in.unwrap_or(Duration::ZERO)), if due_in.is_some() => {
-                start_due(&mut gate, now_ns(), &mut in_flight, &mut stats);
+                start_due!(now_ns());
             }
             _ = diag_tick.tick() => {
                 let now = s_from_ns(now_ns());
-                let (level, message) = match (&state, &atlas_error) {
-                    (WorkerState::Failed(e), _) => (DiagnosticStatus::ERROR, e.clone()),
-                    (_, Some(e)) => (DiagnosticStatus::ERROR, e.clone()),
-                    _ => match gate.last_rejection() {
-                        Some((t, m)) if now - t < 5.0 => (DiagnosticStatus::WARN, format!("input rejected: {m}")),
-                        _ => (DiagnosticStatus::OK, "ok".to_string()),
-                    },
+                let msg = DiagnosticArray {
+                    header: Header { stamp: Time::now(), frame_id: cfg.frame_id.clone() },
+                    status: vec![diag.inputs_status(&gate, now), diag.predictor_status(now)],
                 };
-                let kv = |k: &str, v: String| KeyValue { key: k.into(), value: v };
-                let status = DiagnosticStatus {
-                    level,
-                    name: format!("{NODE_NAME}: prediction"),
-                    message,
-                    hardware_id: NODE_NAME.into(),
-                    values: vec![
-                        kv("state", format!("{state:?}")),
-                        kv("last_input_age_s", stats.last_input.map_or("never".into(), |t| format!("{:.3}", t.elapsed().as_secs_f64()))),
-                        kv("last_prediction_wall_s", stats.last_prediction_wall_s.map_or("none".into(), |w| format!("{w:.3}"))),
-                        kv("predictions", stats.predictions.to_string()),
-                        kv("atlas", cfg.atlas.as_ref().map_or("none".into(), |p| p.display().to_string())),
-                        kv("atlas_answers", stats.atlas_answers.to_string()),
-                        kv("dem_refinements_superseded", stats.superseded.to_string()),
-                        kv("rejected_inputs", gate.rejected().to_string()),
-                        kv("recording", record.map_or("off".into(), |p| p.display().to_string())),
-                    ],
-                };
-                let msg = DiagnosticArray { header: Header { stamp: Time::now(), frame_id: cfg.frame_id.clone() }, status: vec![status] };
                 if let Some(r) = &recording {
                     r.rec.record(r.diagnostics, now_ns(), &msg);
                 }
@@ -393,6 +432,13 @@ pub async fn run(
     }
     Ok(())
 }
+
+/// The `kind` of the [`PredictorStatus::FAILED`] the node publishes when its settled bed cannot
+/// be loaded (it then makes no DEM predictions).
+pub const KIND_BED_UNAVAILABLE: &str = "bed_unavailable";
+/// The `kind` of the [`PredictorStatus::FAILED`] the node publishes when its atlas cannot be
+/// loaded (it then answers with the DEM only).
+pub const KIND_ATLAS_UNAVAILABLE: &str = "atlas_unavailable";
 
 /// SIGINT or SIGTERM.
 pub async fn shutdown_signal() {

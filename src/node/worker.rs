@@ -8,16 +8,8 @@ use tokio::sync::mpsc;
 
 use crate::config::LandingConfig;
 use crate::predict::{Overrides, Predictor};
+pub(super) use crate::ros::diagnostics::WorkerState;
 use crate::ros::input::Candidate;
-
-/// What the worker is doing.
-#[derive(Clone, Debug, PartialEq)]
-pub(super) enum WorkerState {
-    LoadingBed,
-    Idle,
-    Predicting,
-    Failed(String),
-}
 
 /// A DEM job: the touchdown, and a note for its message (why the DEM answers).
 pub(super) type Job = (Candidate, String);
@@ -31,6 +23,8 @@ pub(super) struct Slot {
 
 pub(super) enum WorkerEvent {
     State(WorkerState),
+    /// A DEM run starts for this job.
+    Started(Job),
     Done(Job, Box<Result<crate::predict::Prediction, String>>, f64),
 }
 
@@ -66,6 +60,7 @@ pub(super) fn spawn_worker(
             };
             let Some(job) = job else { continue };
             let _ = events.send(WorkerEvent::State(WorkerState::Predicting));
+            let _ = events.send(WorkerEvent::Started(job.clone()));
             let t = Instant::now();
             let r = predictor
                 .predict(&job.0.touchdown, &Overrides::default(), &mut |_| {})

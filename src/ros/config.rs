@@ -44,6 +44,8 @@ pub struct Topics {
     pub prediction: String,
     /// `lunar_dust_msgs/msg/HeightHistogram` out.
     pub height_histogram: String,
+    /// `lunar_dust_msgs/msg/PredictorStatus` out: refusals, DEM runs started, failures.
+    pub status: String,
     /// `diagnostic_msgs/msg/DiagnosticArray` out.
     pub diagnostics: String,
 }
@@ -56,6 +58,7 @@ impl Default for Topics {
             altitude: "/lander/altitude".into(),
             prediction: "/dust/prediction".into(),
             height_histogram: "/dust/height_histogram".into(),
+            status: "/dust/status".into(),
             diagnostics: "/diagnostics".into(),
         }
     }
@@ -94,6 +97,9 @@ pub struct InputLimits {
     pub max_age_s: f64,
     /// Largest |‖q‖ − 1| accepted; the quaternion is normalised before use.
     pub quaternion_norm_tolerance: f64,
+    /// Frames accepted in the inputs' `header.frame_id` besides the node's `frame_id` (names
+    /// of the same surface frame, say a simulator's); inputs in any other frame are refused.
+    pub accepted_frames: Vec<String>,
 }
 
 impl Default for InputLimits {
@@ -102,7 +108,23 @@ impl Default for InputLimits {
             max_future_s: 0.5,
             max_age_s: 5.0,
             quaternion_norm_tolerance: 0.01,
+            accepted_frames: Vec::new(),
         }
+    }
+}
+
+/// The node's diagnostics (`/diagnostics`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DiagnosticsConfig {
+    /// The inputs' status goes STALE when no input has arrived for this long (after the
+    /// first), s.
+    pub stale_after_s: f64,
+}
+
+impl Default for DiagnosticsConfig {
+    fn default() -> Self {
+        DiagnosticsConfig { stale_after_s: 2.0 }
     }
 }
 
@@ -119,7 +141,8 @@ pub struct NodeConfig {
     pub discovery_range: Option<DiscoveryRange>,
     /// Topic names.
     pub topics: Topics,
-    /// `frame_id` of published headers.
+    /// The surface frame's name: `frame_id` of published headers, and the frame inputs must
+    /// be in (besides `input.accepted_frames`).
     pub frame_id: String,
     /// Touchdown model.
     pub touchdown_model: TouchdownModel,
@@ -129,6 +152,8 @@ pub struct NodeConfig {
     pub max_rate_hz: f64,
     /// Input acceptance.
     pub input: InputLimits,
+    /// Diagnostics.
+    pub diagnostics: DiagnosticsConfig,
     /// A prediction atlas built from `predictor_config` (relative to this file): each due
     /// input is answered from it at once. None: every answer is a DEM run.
     pub atlas: Option<PathBuf>,
@@ -149,6 +174,7 @@ impl Default for NodeConfig {
             thresholds: Thresholds::default(),
             max_rate_hz: 1.0,
             input: InputLimits::default(),
+            diagnostics: DiagnosticsConfig::default(),
             atlas: None,
             refine_with_dem: true,
         }
@@ -201,6 +227,11 @@ impl NodeConfig {
         positive("max_rate_hz", self.max_rate_hz)?;
         positive("input.max_future_s", self.input.max_future_s)?;
         positive("input.max_age_s", self.input.max_age_s)?;
+        positive("diagnostics.stale_after_s", self.diagnostics.stale_after_s)?;
+        check_frame("frame_id", &self.frame_id)?;
+        for (i, f) in self.input.accepted_frames.iter().enumerate() {
+            check_frame(&format!("input.accepted_frames[{i}]"), f)?;
+        }
         let tol = self.input.quaternion_norm_tolerance;
         if !(tol.is_finite() && tol > 0.0 && tol < 0.5) {
             return Err(invalid(
@@ -225,6 +256,7 @@ impl NodeConfig {
             ("topics.altitude", &t.altitude),
             ("topics.prediction", &t.prediction),
             ("topics.height_histogram", &t.height_histogram),
+            ("topics.status", &t.status),
             ("topics.diagnostics", &t.diagnostics),
         ] {
             split_topic(name).map_err(|why| invalid(key, name, &why))?;
@@ -271,6 +303,18 @@ impl NodeConfig {
         }
         Ok(DiscoveryRange::Subnet)
     }
+}
+
+/// A frame name as tf2 takes it: not empty, no whitespace, no leading `/`.
+fn check_frame(key: &str, name: &str) -> Result<(), ConfigError> {
+    if name.is_empty() || name.starts_with('/') || name.chars().any(char::is_whitespace) {
+        return Err(invalid(
+            key,
+            format!("{name:?}"),
+            "must be a frame name: not empty, no whitespace, no leading /",
+        ));
+    }
+    Ok(())
 }
 
 /// Splits an absolute ROS topic name `/a/b/c` into namespace `/a/b` and base name `c`.

@@ -48,6 +48,10 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
         "lunar_dust_msgs/DustPrediction",
         include_str!("../../msg/msg/DustPrediction.msg"),
     ),
+    (
+        "lunar_dust_msgs/PredictorStatus",
+        include_str!("../../msg/msg/PredictorStatus.msg"),
+    ),
 ];
 
 /// The ROS 2 types the node uses, as `pkg/msg/Name`.
@@ -60,6 +64,8 @@ pub const RANGE: &str = "sensor_msgs/msg/Range";
 pub const DUST_PREDICTION: &str = "lunar_dust_msgs/msg/DustPrediction";
 /// Histogram output.
 pub const HEIGHT_HISTOGRAM: &str = "lunar_dust_msgs/msg/HeightHistogram";
+/// Status output: refusals, runs started, failures.
+pub const PREDICTOR_STATUS: &str = "lunar_dust_msgs/msg/PredictorStatus";
 /// Diagnostics output.
 pub const DIAGNOSTIC_ARRAY: &str = "diagnostic_msgs/msg/DiagnosticArray";
 

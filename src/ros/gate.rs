@@ -3,10 +3,13 @@
 //! next prediction may start. The node drives it with the wall clock; the bag replay with the
 //! recorded log times, so both decide alike (no DDS, no threads here).
 
+use std::collections::BTreeMap;
+
 use super::config::{NodeConfig, Thresholds};
 use super::input::{Candidate, InputRules, Inputs, Rejection, differs};
 use super::msgs::{
-    DustPrediction, Header, HeightHistogram, QuaternionStamped, Range, Stddevs, TwistStamped,
+    DustPrediction, Header, HeightHistogram, PredictorStatus, QuaternionStamped, Range, Stddevs,
+    TwistStamped,
 };
 use crate::atlas::Atlas;
 use crate::config::{LandingConfig, Touchdown};
@@ -23,9 +26,15 @@ pub enum Input {
     Altitude(Range),
 }
 
-/// A refusal of the same kind (same text but for its numbers) is published at most once per
-/// this interval, s; a bad stream at 100 Hz would otherwise flood the prediction topic.
+/// A refusal of the same kind ([`crate::ros::input::kinds`]) is published at most once per this
+/// interval, s; a bad stream at 100 Hz would otherwise flood the status topic. Every refusal is
+/// counted.
 pub const REJECTION_REPEAT_S: f64 = 1.0;
+
+/// The `kind` of a [`PredictorStatus::PREDICTING`]: a DEM run started.
+pub const KIND_DEM_RUN: &str = "dem_run";
+/// The `kind` of a [`PredictorStatus::FAILED`] for a DEM run that ended in an error.
+pub const KIND_PREDICTION_FAILED: &str = "prediction_failed";
 
 /// The decision state.
 #[derive(Clone, Debug)]
@@ -36,18 +45,9 @@ pub struct Gate {
     inputs: Inputs,
     last_started: Option<(f64, Touchdown)>,
     pending: Option<(f64, Candidate)>,
-    last_rejection: Option<(f64, String)>,
-    last_published: Option<(f64, String)>,
-    rejected: u64,
-}
-
-/// The text of a refusal without its numbers: refusals alike but for a stamp's offset or a
-/// value are one kind.
-fn kind(message: &str) -> String {
-    message
-        .chars()
-        .filter(|c| !c.is_ascii_digit() && !matches!(c, '.' | '-' | '+' | 'e'))
-        .collect()
+    last_rejection: Option<(f64, Rejection)>,
+    last_published: BTreeMap<&'static str, f64>,
+    rejected: BTreeMap<&'static str, u64>,
 }
 
 impl Gate {
@@ -55,6 +55,7 @@ impl Gate {
     pub fn new(cfg: &NodeConfig, landing: &LandingConfig) -> Self {
         Gate {
             rules: InputRules {
+                frame_id: cfg.frame_id.clone(),
                 limits: cfg.input.clone(),
                 touchdown: landing.touchdown.clone(),
                 model: cfg.touchdown_model,
@@ -66,8 +67,8 @@ impl Gate {
             last_started: None,
             pending: None,
             last_rejection: None,
-            last_published: None,
-            rejected: 0,
+            last_published: BTreeMap::new(),
+            rejected: BTreeMap::new(),
         }
     }
 
@@ -97,9 +98,10 @@ impl Gate {
                 Default::default(),
             ),
         };
-        if let Err(message) = checked {
+        if let Err((kind, message)) = checked {
             return self.refuse(
                 Rejection {
+                    kind,
                     message,
                     velocity: v,
                     attitude: q,
@@ -135,18 +137,17 @@ impl Gate {
     }
 
     fn refuse(&mut self, r: Rejection, now_s: f64) -> Option<Rejection> {
-        self.rejected += 1;
-        self.last_rejection = Some((now_s, r.message.clone()));
-        let k = kind(&r.message);
+        *self.rejected.entry(r.kind).or_default() += 1;
+        self.last_rejection = Some((now_s, r.clone()));
         let repeat = self
             .last_published
-            .as_ref()
-            .is_some_and(|(t, pk)| *pk == k && now_s - t < REJECTION_REPEAT_S);
+            .get(r.kind)
+            .is_some_and(|t| now_s - t < REJECTION_REPEAT_S);
         if repeat {
             tracing::debug!("input rejected (again): {}", r.message);
             return None;
         }
-        self.last_published = Some((now_s, k));
+        self.last_published.insert(r.kind, now_s);
         Some(r)
     }
 
@@ -183,11 +184,16 @@ impl Gate {
 
     /// Messages refused so far.
     pub fn rejected(&self) -> u64 {
-        self.rejected
+        self.rejected.values().sum()
+    }
+
+    /// Messages refused so far, by kind.
+    pub fn rejected_by_kind(&self) -> &BTreeMap<&'static str, u64> {
+        &self.rejected
     }
 
     /// The newest refusal: when (s since the epoch) and why.
-    pub fn last_rejection(&self) -> Option<&(f64, String)> {
+    pub fn last_rejection(&self) -> Option<&(f64, Rejection)> {
         self.last_rejection.as_ref()
     }
 }
@@ -217,14 +223,17 @@ impl Outcome {
     }
 }
 
-/// The messages a finished (or failed) prediction publishes: the prediction, and the histogram
-/// at peak count when there is one. One function for the node and the replay, so both publish
-/// the same bytes.
+/// A finished prediction's messages: the answer and the histogram at peak count (for the
+/// prediction and histogram topics), or, for a failure, a [`PredictorStatus::FAILED`] (for the
+/// status topic: the latched prediction topic keeps the last valid answer). One function for
+/// the node and the replay, so both publish the same bytes.
+// The answer (Ok) is the larger variant; the failure is no heavier than it.
+#[allow(clippy::result_large_err)]
 pub fn outcome_messages(
     job: &Candidate,
     outcome: &Outcome,
     frame_id: &str,
-) -> (DustPrediction, Option<HeightHistogram>) {
+) -> Result<(DustPrediction, Option<HeightHistogram>), PredictorStatus> {
     let header = Header {
         stamp: job.stamp,
         frame_id: frame_id.to_string(),
@@ -241,19 +250,39 @@ pub fn outcome_messages(
             );
             msg.message = outcome.note.clone();
             let hist = msg.snapshots.last().cloned();
-            (msg, hist)
+            Ok((msg, hist))
         }
-        Err(e) => {
-            let mut msg = DustPrediction::not_ok(
-                DustPrediction::STATUS_FAILED,
-                e.clone(),
-                header,
-                job.velocity,
-                job.attitude,
-            );
-            msg.source = outcome.source;
-            (msg, None)
-        }
+        Err(e) => Err(PredictorStatus {
+            header,
+            status: PredictorStatus::FAILED,
+            kind: KIND_PREDICTION_FAILED.into(),
+            message: if outcome.note.is_empty() {
+                format!("prediction failed: {e}")
+            } else {
+                format!("prediction failed ({}): {e}", outcome.note)
+            },
+            touchdown_velocity: job.velocity,
+            attitude: job.attitude,
+        }),
+    }
+}
+
+/// The status a DEM run publishes when it starts for `job` (`note`: why the DEM answers).
+pub fn predicting_message(job: &Candidate, note: &str, frame_id: &str) -> PredictorStatus {
+    PredictorStatus {
+        header: Header {
+            stamp: job.stamp,
+            frame_id: frame_id.to_string(),
+        },
+        status: PredictorStatus::PREDICTING,
+        kind: KIND_DEM_RUN.into(),
+        message: if note.is_empty() {
+            "DEM run started".into()
+        } else {
+            format!("DEM run started: {note}")
+        },
+        touchdown_velocity: job.velocity,
+        attitude: job.attitude,
     }
 }
 
@@ -322,18 +351,19 @@ impl AtlasPath {
     }
 }
 
-/// The message of a refusal.
-pub fn rejection_message(r: &Rejection, frame_id: &str) -> DustPrediction {
-    DustPrediction::not_ok(
-        DustPrediction::STATUS_REJECTED_INPUT,
-        r.message.clone(),
-        Header {
+/// The status message of a refusal.
+pub fn rejection_message(r: &Rejection, frame_id: &str) -> PredictorStatus {
+    PredictorStatus {
+        header: Header {
             stamp: r.stamp,
             frame_id: frame_id.to_string(),
         },
-        r.velocity,
-        r.attitude,
-    )
+        status: PredictorStatus::REJECTED_INPUT,
+        kind: r.kind.into(),
+        message: r.message.clone(),
+        touchdown_velocity: r.velocity,
+        attitude: r.attitude,
+    }
 }
 
 #[cfg(test)]
@@ -403,9 +433,20 @@ mod tests {
         // Another kind goes out at once.
         assert!(g.receive(vel(T0 + 0.02, 3.0), T0 + 0.02).is_some());
         // Future stamps with changing offsets are one kind.
-        assert!(g.receive(vel(T0 + 9.0, -2.0), T0 + 0.03).is_some());
+        let r = g.receive(vel(T0 + 9.0, -2.0), T0 + 0.03).unwrap();
+        assert_eq!(r.kind, crate::ros::input::kinds::STAMP_IN_FUTURE);
         assert!(g.receive(vel(T0 + 9.5, -2.0), T0 + 0.04).is_none());
         assert_eq!(g.rejected(), 5);
+        let by_kind: Vec<_> = g.rejected_by_kind().iter().map(|(k, n)| (*k, *n)).collect();
+        assert_eq!(
+            by_kind,
+            [
+                ("not_finite", 2),
+                ("stamp_in_future", 2),
+                ("velocity_upward", 1)
+            ]
+        );
+        assert_eq!(g.last_rejection().unwrap().1.kind, "stamp_in_future");
         assert!(g.receive(bad(T0 + 1.2), T0 + 1.2).is_some());
     }
 }

@@ -35,6 +35,8 @@ pub struct Candidate {
 /// Why an input was refused.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Rejection {
+    /// The kind of refusal, a snake_case token (see [`kinds`]).
+    pub kind: &'static str,
     /// What is wrong, naming the input.
     pub message: String,
     /// The velocity in the message (as received) for the report.
@@ -45,10 +47,73 @@ pub struct Rejection {
     pub stamp: Time,
 }
 
+/// The kinds of refusal: the `kind` of a refusal's `PredictorStatus`, the key of its count in
+/// the diagnostics, and what refusals are rate-limited by.
+pub mod kinds {
+    /// `header.frame_id` is not the surface frame (nor one of `input.accepted_frames`).
+    pub const UNKNOWN_FRAME: &str = "unknown_frame";
+    /// A NaN or infinite component.
+    pub const NOT_FINITE: &str = "not_finite";
+    /// A quaternion whose norm is not 1 within the tolerance (a zero one among them).
+    pub const QUATERNION_NOT_UNIT: &str = "quaternion_not_unit";
+    /// A negative or non-finite range.
+    pub const RANGE_INVALID: &str = "range_invalid";
+    /// A stamp further in the future than `input.max_future_s`.
+    pub const STAMP_IN_FUTURE: &str = "stamp_in_future";
+    /// A stamp older than `input.max_age_s`.
+    pub const STAMP_TOO_OLD: &str = "stamp_too_old";
+    /// A velocity before any attitude.
+    pub const ATTITUDE_MISSING: &str = "attitude_missing";
+    /// The newest attitude is older than `input.max_age_s`.
+    pub const ATTITUDE_STALE: &str = "attitude_stale";
+    /// The free-fall model without an altitude.
+    pub const ALTITUDE_MISSING: &str = "altitude_missing";
+    /// The newest altitude is older than `input.max_age_s`.
+    pub const ALTITUDE_STALE: &str = "altitude_stale";
+    /// A zero touchdown speed.
+    pub const SPEED_NOT_POSITIVE: &str = "speed_not_positive";
+    /// A touchdown speed above the predictor's `touchdown.max_speed_mps`.
+    pub const SPEED_ABOVE_LIMIT: &str = "speed_above_limit";
+    /// A velocity that does not point down.
+    pub const VELOCITY_UPWARD: &str = "velocity_upward";
+    /// A velocity further from vertical than `touchdown.max_angle_deg`.
+    pub const ANGLE_ABOVE_LIMIT: &str = "angle_above_limit";
+    /// A disc tilted more than `touchdown.max_tilt_deg`.
+    pub const TILT_ABOVE_LIMIT: &str = "tilt_above_limit";
+    /// Any other touchdown the predictor refuses.
+    pub const TOUCHDOWN_REFUSED: &str = "touchdown_refused";
+}
+
+/// The kind of a touchdown the predictor's limits refuse.
+fn touchdown_kind(e: &crate::config::ConfigError) -> &'static str {
+    let crate::config::ConfigError::Invalid {
+        key, requirement, ..
+    } = e
+    else {
+        return kinds::TOUCHDOWN_REFUSED;
+    };
+    match key.as_str() {
+        "touchdown.speed_mps" if requirement.contains("> 0") => kinds::SPEED_NOT_POSITIVE,
+        "touchdown.speed_mps" => kinds::SPEED_ABOVE_LIMIT,
+        "touchdown.velocity_mps" if requirement.contains("downwards") => kinds::VELOCITY_UPWARD,
+        "touchdown.velocity_mps" => kinds::NOT_FINITE,
+        "touchdown.angle_deg" => kinds::ANGLE_ABOVE_LIMIT,
+        "touchdown.attitude_wxyz" if requirement.contains("tilt") => kinds::TILT_ABOVE_LIMIT,
+        "touchdown.attitude_wxyz" => kinds::QUATERNION_NOT_UNIT,
+        _ => kinds::TOUCHDOWN_REFUSED,
+    }
+}
+
+/// A refusal of one message on arrival: its kind and what is wrong.
+pub type Refusal = (&'static str, String);
+
 /// The rules.
 #[derive(Clone, Debug)]
 pub struct InputRules {
-    /// Stamps and quaternion norm.
+    /// The surface frame's name (the node's `frame_id`); inputs must be in it or in one of
+    /// `limits.accepted_frames`.
+    pub frame_id: String,
+    /// Stamps, quaternion norm, other accepted frames.
     pub limits: InputLimits,
     /// Speed, angle and tilt limits (the predictor's).
     pub touchdown: TouchdownConfig,
@@ -58,63 +123,101 @@ pub struct InputRules {
     pub gravity_mps2: f64,
 }
 
-fn stamp_check(limits: &InputLimits, what: &str, stamp: Time, now_s: f64) -> Result<(), String> {
+fn stamp_check(limits: &InputLimits, what: &str, stamp: Time, now_s: f64) -> Result<(), Refusal> {
     let t = stamp.as_secs_f64();
     if t > now_s + limits.max_future_s {
-        return Err(format!(
-            "{what}: stamp {t:.3} s is {:.3} s in the future (limit {} s)",
-            t - now_s,
-            limits.max_future_s
+        return Err((
+            kinds::STAMP_IN_FUTURE,
+            format!(
+                "{what}: stamp {t:.3} s is {:.3} s in the future (limit {} s)",
+                t - now_s,
+                limits.max_future_s
+            ),
         ));
     }
     if t < now_s - limits.max_age_s {
-        return Err(format!(
-            "{what}: stamp {t:.3} s is {:.3} s old (limit {} s)",
-            now_s - t,
-            limits.max_age_s
+        return Err((
+            kinds::STAMP_TOO_OLD,
+            format!(
+                "{what}: stamp {t:.3} s is {:.3} s old (limit {} s)",
+                now_s - t,
+                limits.max_age_s
+            ),
         ));
     }
     Ok(())
 }
 
 impl InputRules {
+    /// The frames inputs may be in: the surface frame, then `limits.accepted_frames`.
+    pub fn accepted_frames(&self) -> impl Iterator<Item = &str> {
+        std::iter::once(self.frame_id.as_str())
+            .chain(self.limits.accepted_frames.iter().map(String::as_str))
+    }
+
+    /// Refuses a message whose `header.frame_id` is not a frame the node knows.
+    fn frame_check(&self, what: &str, frame: &str) -> Result<(), Refusal> {
+        if self.accepted_frames().any(|f| f == frame) {
+            return Ok(());
+        }
+        Err((
+            kinds::UNKNOWN_FRAME,
+            format!(
+                "{what}: header.frame_id {frame:?} is not a frame the node knows (accepted: {})",
+                self.accepted_frames().collect::<Vec<_>>().join(", ")
+            ),
+        ))
+    }
+
     /// Checks one velocity message on arrival.
-    pub fn check_velocity(&self, m: &TwistStamped, now_s: f64) -> Result<(), String> {
+    pub fn check_velocity(&self, m: &TwistStamped, now_s: f64) -> Result<(), Refusal> {
+        self.frame_check("velocity", &m.header.frame_id)?;
         let v = m.twist.linear;
         if ![v.x, v.y, v.z].iter().all(|c| c.is_finite()) {
-            return Err(format!(
-                "velocity: twist.linear ({}, {}, {}) is not finite",
-                v.x, v.y, v.z
+            return Err((
+                kinds::NOT_FINITE,
+                format!(
+                    "velocity: twist.linear ({}, {}, {}) is not finite",
+                    v.x, v.y, v.z
+                ),
             ));
         }
         stamp_check(&self.limits, "velocity", m.header.stamp, now_s)
     }
 
     /// Checks one attitude message on arrival.
-    pub fn check_attitude(&self, m: &QuaternionStamped, now_s: f64) -> Result<(), String> {
+    pub fn check_attitude(&self, m: &QuaternionStamped, now_s: f64) -> Result<(), Refusal> {
+        self.frame_check("attitude", &m.header.frame_id)?;
         let q = m.quaternion;
         if ![q.x, q.y, q.z, q.w].iter().all(|c| c.is_finite()) {
-            return Err(format!(
-                "attitude: quaternion ({}, {}, {}, {}) is not finite",
-                q.x, q.y, q.z, q.w
+            return Err((
+                kinds::NOT_FINITE,
+                format!(
+                    "attitude: quaternion ({}, {}, {}, {}) is not finite",
+                    q.x, q.y, q.z, q.w
+                ),
             ));
         }
         let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
         if (n - 1.0).abs() > self.limits.quaternion_norm_tolerance {
-            return Err(format!(
-                "attitude: quaternion norm {n:.6} is not 1 within {} (a zero quaternion is no attitude)",
-                self.limits.quaternion_norm_tolerance
+            return Err((
+                kinds::QUATERNION_NOT_UNIT,
+                format!(
+                    "attitude: quaternion norm {n:.6} is not 1 within {} (a zero quaternion is no attitude)",
+                    self.limits.quaternion_norm_tolerance
+                ),
             ));
         }
         stamp_check(&self.limits, "attitude", m.header.stamp, now_s)
     }
 
     /// Checks one altitude message on arrival.
-    pub fn check_altitude(&self, m: &Range, now_s: f64) -> Result<(), String> {
+    pub fn check_altitude(&self, m: &Range, now_s: f64) -> Result<(), Refusal> {
+        self.frame_check("altitude", &m.header.frame_id)?;
         if !m.range.is_finite() || m.range < 0.0 {
-            return Err(format!(
-                "altitude: range {} must be finite and >= 0",
-                m.range
+            return Err((
+                kinds::RANGE_INVALID,
+                format!("altitude: range {} must be finite and >= 0", m.range),
             ));
         }
         stamp_check(&self.limits, "altitude", m.header.stamp, now_s)
@@ -129,24 +232,34 @@ impl InputRules {
             .as_ref()
             .map(|m| m.quaternion)
             .unwrap_or_default();
-        let reject = |message: String, stamp: Time| Rejection {
+        let reject = |kind: &'static str, message: String, stamp: Time| Rejection {
+            kind,
             message,
             velocity: v_msg,
             attitude: q_msg,
             stamp,
         };
         let Some(vel) = vel else {
-            return Err(reject("no velocity received yet".into(), Time::default()));
+            return Err(reject(
+                kinds::TOUCHDOWN_REFUSED,
+                "no velocity received yet".into(),
+                Time::default(),
+            ));
         };
         let stamp_v = vel.header.stamp;
         let Some(att) = inputs.attitude.as_ref() else {
             return Err(reject(
+                kinds::ATTITUDE_MISSING,
                 "attitude missing: no /lander/attitude message received".into(),
                 stamp_v,
             ));
         };
-        if let Err(e) = stamp_check(&self.limits, "attitude", att.header.stamp, now_s) {
-            return Err(reject(format!("attitude missing (stale): {e}"), stamp_v));
+        if let Err((_, e)) = stamp_check(&self.limits, "attitude", att.header.stamp, now_s) {
+            return Err(reject(
+                kinds::ATTITUDE_STALE,
+                format!("attitude missing (stale): {e}"),
+                stamp_v,
+            ));
         }
         let mut newest = if att.header.stamp.as_secs_f64() > stamp_v.as_secs_f64() {
             att.header.stamp
@@ -157,12 +270,17 @@ impl InputRules {
         if self.model == TouchdownModel::FreeFall {
             let Some(alt) = inputs.altitude.as_ref() else {
                 return Err(reject(
+                    kinds::ALTITUDE_MISSING,
                     "touchdown_model free_fall needs /lander/altitude: none received".into(),
                     stamp_v,
                 ));
             };
-            if let Err(e) = stamp_check(&self.limits, "altitude", alt.header.stamp, now_s) {
-                return Err(reject(format!("altitude stale: {e}"), stamp_v));
+            if let Err((_, e)) = stamp_check(&self.limits, "altitude", alt.header.stamp, now_s) {
+                return Err(reject(
+                    kinds::ALTITUDE_STALE,
+                    format!("altitude stale: {e}"),
+                    stamp_v,
+                ));
             }
             if alt.header.stamp.as_secs_f64() > newest.as_secs_f64() {
                 newest = alt.header.stamp;
@@ -184,7 +302,11 @@ impl InputRules {
             attitude_wxyz: [qn.w, qn.x, qn.y, qn.z],
         };
         if let Err(e) = touchdown.validate(&self.touchdown) {
-            return Err(reject(format!("touchdown refused: {e}"), newest));
+            return Err(reject(
+                touchdown_kind(&e),
+                format!("touchdown refused: {e}"),
+                newest,
+            ));
         }
         Ok(Candidate {
             touchdown,
@@ -225,6 +347,7 @@ mod tests {
 
     fn rules(model: TouchdownModel) -> InputRules {
         InputRules {
+            frame_id: "surface".into(),
             limits: InputLimits::default(),
             touchdown: TouchdownConfig::default(),
             model,
@@ -301,54 +424,143 @@ mod tests {
     }
 
     #[test]
-    fn every_kind_of_bad_input_is_refused_with_a_reason() {
+    fn every_kind_of_bad_input_is_refused_with_its_kind_and_a_reason() {
         let r = rules(TouchdownModel::Constant);
-        assert!(
-            r.check_velocity(&vel(NOW, f64::NAN, 0.0, -2.0), NOW)
-                .unwrap_err()
-                .contains("not finite")
+        let is = |got: Result<(), Refusal>, kind: &str, needle: &str| {
+            let (k, m) = got.unwrap_err();
+            assert_eq!(k, kind, "{m}");
+            assert!(m.contains(needle), "{m}");
+        };
+        is(
+            r.check_velocity(&vel(NOW, f64::NAN, 0.0, -2.0), NOW),
+            kinds::NOT_FINITE,
+            "not finite",
         );
-        assert!(
-            r.check_velocity(&vel(NOW, f64::INFINITY, 0.0, -2.0), NOW)
-                .is_err()
+        is(
+            r.check_velocity(&vel(NOW, f64::INFINITY, 0.0, -2.0), NOW),
+            kinds::NOT_FINITE,
+            "velocity",
         );
-        assert!(
-            r.check_velocity(&vel(NOW + 10.0, 0.0, 0.0, -2.0), NOW)
-                .unwrap_err()
-                .contains("future")
+        is(
+            r.check_velocity(&vel(NOW + 10.0, 0.0, 0.0, -2.0), NOW),
+            kinds::STAMP_IN_FUTURE,
+            "future",
         );
-        assert!(
-            r.check_velocity(&vel(NOW - 100.0, 0.0, 0.0, -2.0), NOW)
-                .unwrap_err()
-                .contains("old")
+        is(
+            r.check_velocity(&vel(NOW - 100.0, 0.0, 0.0, -2.0), NOW),
+            kinds::STAMP_TOO_OLD,
+            "old",
         );
-        assert!(
-            r.check_attitude(&att(NOW, 0.0, 0.0, 0.0, 0.0), NOW)
-                .unwrap_err()
-                .contains("norm")
+        is(
+            r.check_attitude(&att(NOW, 0.0, 0.0, 0.0, 0.0), NOW),
+            kinds::QUATERNION_NOT_UNIT,
+            "norm",
         );
         assert!(
             r.check_attitude(&att(NOW, 1.1, 0.0, 0.0, 0.0), NOW)
                 .is_err()
         );
         assert!(r.check_attitude(&att(NOW, 1.0, 0.0, 0.0, 0.0), NOW).is_ok());
+        let bad_range = Range {
+            header: at(NOW),
+            range: -1.0,
+            ..Range::default()
+        };
+        is(
+            r.check_altitude(&bad_range, NOW),
+            kinds::RANGE_INVALID,
+            "range",
+        );
         let with = |v: TwistStamped, a: Option<QuaternionStamped>| Inputs {
             velocity: Some(v),
             attitude: a,
             altitude: None,
         };
         let ok_att = Some(att(NOW, 1.0, 0.0, 0.0, 0.0));
-        let msg = |i: &Inputs| r.candidate(i, NOW).unwrap_err().message;
-        assert!(msg(&with(vel(NOW, 0.0, 0.0, 2.0), ok_att.clone())).contains("downwards"));
-        assert!(msg(&with(vel(NOW, 0.0, 0.0, -500.0), ok_att.clone())).contains("max_speed"));
-        assert!(msg(&with(vel(NOW, 0.0, 0.0, 0.0), ok_att.clone())).contains("> 0"));
-        assert!(msg(&with(vel(NOW, 0.0, 0.0, -2.0), None)).contains("attitude missing"));
-        let stale = Some(att(NOW - 100.0, 1.0, 0.0, 0.0, 0.0));
-        assert!(msg(&with(vel(NOW, 0.0, 0.0, -2.0), stale)).contains("stale"));
-        // 60° tilt about x, beyond the default 30°.
-        let (s, c) = (30f64.to_radians().sin(), 30f64.to_radians().cos());
-        let tilted = Some(att(NOW, c, s, 0.0, 0.0));
-        assert!(msg(&with(vel(NOW, 0.0, 0.0, -2.0), tilted)).contains("tilt"));
+        let refusal = |i: &Inputs| {
+            let e = r.candidate(i, NOW).unwrap_err();
+            (e.kind, e.message)
+        };
+        let (s30, c30) = (30f64.to_radians().sin(), 30f64.to_radians().cos());
+        for (inputs, kind, needle) in [
+            (
+                with(vel(NOW, 0.0, 0.0, 2.0), ok_att.clone()),
+                kinds::VELOCITY_UPWARD,
+                "downwards",
+            ),
+            (
+                with(vel(NOW, 0.0, 0.0, -500.0), ok_att.clone()),
+                kinds::SPEED_ABOVE_LIMIT,
+                "max_speed",
+            ),
+            (
+                with(vel(NOW, 0.0, 0.0, 0.0), ok_att.clone()),
+                kinds::SPEED_NOT_POSITIVE,
+                "> 0",
+            ),
+            (
+                with(vel(NOW, 2.0, 0.0, -0.35), ok_att.clone()),
+                kinds::ANGLE_ABOVE_LIMIT,
+                "angle",
+            ),
+            (
+                with(vel(NOW, 0.0, 0.0, -2.0), None),
+                kinds::ATTITUDE_MISSING,
+                "attitude missing",
+            ),
+            (
+                with(
+                    vel(NOW, 0.0, 0.0, -2.0),
+                    Some(att(NOW - 100.0, 1.0, 0.0, 0.0, 0.0)),
+                ),
+                kinds::ATTITUDE_STALE,
+                "stale",
+            ),
+            // 60° tilt about x, beyond the default 30°.
+            (
+                with(vel(NOW, 0.0, 0.0, -2.0), Some(att(NOW, c30, s30, 0.0, 0.0))),
+                kinds::TILT_ABOVE_LIMIT,
+                "tilt",
+            ),
+        ] {
+            let (k, m) = refusal(&inputs);
+            assert_eq!(k, kind, "{m}");
+            assert!(m.contains(needle), "{m}");
+        }
+    }
+
+    #[test]
+    fn inputs_in_an_unknown_frame_are_refused_naming_it() {
+        let mut r = rules(TouchdownModel::Constant);
+        let in_frame = |frame: &str| TwistStamped {
+            header: Header {
+                stamp: Time::from_secs_f64(NOW),
+                frame_id: frame.into(),
+            },
+            ..vel(NOW, 0.0, 0.0, -2.0)
+        };
+        assert!(r.check_velocity(&in_frame("surface"), NOW).is_ok());
+        for frame in ["map", "", "Surface"] {
+            let (k, m) = r.check_velocity(&in_frame(frame), NOW).unwrap_err();
+            assert_eq!(k, kinds::UNKNOWN_FRAME);
+            assert!(
+                m.contains(&format!("{frame:?}")) && m.contains("accepted: surface"),
+                "{m}"
+            );
+        }
+        // An extra name of the surface frame is accepted once configured, for every input.
+        r.limits.accepted_frames = vec!["sim_ground".into()];
+        assert!(r.check_velocity(&in_frame("sim_ground"), NOW).is_ok());
+        let a = QuaternionStamped {
+            header: Header {
+                stamp: Time::from_secs_f64(NOW),
+                frame_id: "lander_base".into(),
+            },
+            quaternion: Quaternion::default(),
+        };
+        let (k, m) = r.check_attitude(&a, NOW).unwrap_err();
+        assert_eq!(k, kinds::UNKNOWN_FRAME);
+        assert!(m.contains("accepted: surface, sim_ground"), "{m}");
     }
 
     #[test]

@@ -5,13 +5,15 @@
 //! | module | what |
 //! |---|---|
 //! | [`msgs`] | the messages, mirroring `msg/msg/*.msg` and the standard ROS 2 types used |
-//! | [`config`] | `config/node.yaml`: topics, domain, discovery range, thresholds, input limits |
+//! | [`config`] | `config/node.yaml`: topics, domain, discovery range, thresholds, input limits, frames, diagnostics |
 //! | [`input`] | from the latest messages to a touchdown, or a reason to refuse (pure logic) |
 //! | [`gate`] | the node's decisions on an explicit clock (shared with the bag replay) |
+//! | [`diagnostics`] | the node's `/diagnostics` statuses and their levels, on an explicit clock |
 //! | [`definitions`] | the `.msg` texts of every type used (bag schemas, schema checks) |
 
 pub mod config;
 pub mod definitions;
+pub mod diagnostics;
 pub mod gate;
 pub mod input;
 pub mod msgs;

@@ -196,6 +196,8 @@ impl DiagnosticStatus {
     pub const WARN: u8 = 1;
     /// Level ERROR.
     pub const ERROR: u8 = 2;
+    /// Level STALE: the task's information is out of date (say, no input for a while).
+    pub const STALE: u8 = 3;
 }
 
 /// `diagnostic_msgs/msg/DiagnosticArray`.
@@ -230,9 +232,10 @@ pub struct DustPrediction {
     pub touchdown_velocity: Vector3,
     /// Attitude used.
     pub attitude: Quaternion,
-    /// [`DustPrediction::STATUS_OK`], `STATUS_REJECTED_INPUT` or `STATUS_FAILED`.
+    /// [`DustPrediction::STATUS_OK`]: the node publishes valid answers only (refusals, runs
+    /// started and failures go to [`PredictorStatus`]); the other values stay in the contract.
     pub status: u8,
-    /// Why, when status is not OK.
+    /// A note (say, why the DEM answered).
     pub message: String,
     /// m.
     pub max_height_m: f64,
@@ -279,16 +282,45 @@ pub struct DustPrediction {
 impl DustPrediction {
     /// The prediction ran.
     pub const STATUS_OK: u8 = 0;
-    /// The input was refused; `message` says why.
+    /// The input was refused (kept in the contract; the node reports refusals in
+    /// [`PredictorStatus`] instead).
     pub const STATUS_REJECTED_INPUT: u8 = 1;
-    /// The prediction failed; `message` says why.
+    /// The prediction failed (kept in the contract; see [`PredictorStatus::FAILED`]).
     pub const STATUS_FAILED: u8 = 2;
-    /// A prediction for this touchdown is running; the answer follows.
+    /// A prediction is running (kept in the contract; see [`PredictorStatus::PREDICTING`]).
     pub const STATUS_PREDICTING: u8 = 3;
     /// The answer is a DEM run.
     pub const SOURCE_DEM: u8 = 0;
     /// The answer is interpolated in the atlas.
     pub const SOURCE_ATLAS: u8 = 1;
+}
+
+/// `lunar_dust_msgs/msg/PredictorStatus`: what the predictor does about a touchdown when it has
+/// no valid answer for it (an input refused, a DEM run started, a prediction failed).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PredictorStatus {
+    /// Stamp of the input concerned (for a run, the newest input used); frame: the surface frame.
+    pub header: Header,
+    /// [`PredictorStatus::REJECTED_INPUT`], [`PredictorStatus::FAILED`] or
+    /// [`PredictorStatus::PREDICTING`].
+    pub status: u8,
+    /// The kind of refusal or failure, a snake_case token (`stamp_in_future`, ...).
+    pub kind: String,
+    /// In words.
+    pub message: String,
+    /// The velocity concerned, m/s, surface frame (as received for a refusal, as used for a run).
+    pub touchdown_velocity: Vector3,
+    /// The attitude concerned.
+    pub attitude: Quaternion,
+}
+
+impl PredictorStatus {
+    /// An input was refused; `kind` and `message` say why.
+    pub const REJECTED_INPUT: u8 = 1;
+    /// A prediction failed; `message` says why.
+    pub const FAILED: u8 = 2;
+    /// A DEM run started for this touchdown; its answer follows on the prediction topic.
+    pub const PREDICTING: u8 = 3;
 }
 
 /// The standard deviations of an atlas answer's headline figures.
@@ -374,24 +406,6 @@ impl DustPrediction {
             scale_height_m_stddev: sd.scale_height_m,
             cloud_top_at_peak_m_stddev: sd.cloud_top_at_peak_m,
             header,
-        }
-    }
-
-    /// A message refusing (`STATUS_REJECTED_INPUT`) or reporting a failure (`STATUS_FAILED`).
-    pub fn not_ok(
-        status: u8,
-        message: String,
-        header: Header,
-        velocity: Vector3,
-        attitude: Quaternion,
-    ) -> Self {
-        DustPrediction {
-            header,
-            touchdown_velocity: velocity,
-            attitude,
-            status,
-            message,
-            ..Default::default()
         }
     }
 }

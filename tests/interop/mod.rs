@@ -1,5 +1,5 @@
 //! Helpers for the tests against third-party peers: the Cyclone DDS peer (`peer.py`) and the
-//! Python MCAP reader and writers (`read_bag.py`, `write_bag.py`), installed from PyPI if
+//! Python MCAP readers and writers (`read_bag.py`, `read_bag_dir.py`, `write_bag.py`), installed from PyPI if
 //! missing (`.ci/run` installs them first).
 #![allow(dead_code)]
 
@@ -60,6 +60,23 @@ pub fn read_bag(path: &Path, stream: bool) -> Value {
         path.display()
     );
     serde_json::from_slice(&out.stdout).expect("read_bag.py output")
+}
+
+/// What rosbags' rosbag2 `Reader` reads from the bag directory `dir` (see `read_bag_dir.py`):
+/// its metadata, connections and message counts, or `{"error": ...}`.
+pub fn read_bag_dir(dir: &Path) -> Value {
+    let out = Command::new("python3")
+        .arg("tests/interop/read_bag_dir.py")
+        .arg(dir)
+        .stderr(Stdio::inherit())
+        .output()
+        .expect("read_bag_dir.py");
+    assert!(
+        out.status.success(),
+        "read_bag_dir.py {} failed",
+        dir.display()
+    );
+    serde_json::from_slice(&out.stdout).expect("read_bag_dir.py output")
 }
 
 /// Writes the third-party descent bag (`kind`: `mcap-ros2` or `rosbags`) at `path`.

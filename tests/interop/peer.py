@@ -7,7 +7,9 @@ classic XCDR1 little-endian payloads, exactly as a ROS 2 node on rmw_cyclonedds 
 * writes `rt/lander/velocity` (geometry_msgs/TwistStamped) and `rt/lander/attitude`
   (geometry_msgs/QuaternionStamped): reliable, volatile, keep last 10;
 * reads `rt/dust/prediction` (lunar_dust_msgs/DustPrediction) and `rt/dust/height_histogram`
-  (lunar_dust_msgs/HeightHistogram): reliable, transient local, keep last 1.
+  (lunar_dust_msgs/HeightHistogram): reliable, transient local, keep last 1;
+* reads `rt/dust/status` (lunar_dust_msgs/PredictorStatus: refusals, runs started, failures):
+  reliable, volatile, keep last 10.
 
 Usage (always inside a loopback-only network namespace, see README/report):
 
@@ -15,9 +17,9 @@ Usage (always inside a loopback-only network namespace, see README/report):
         --count K --period-s 0.2 --wait-s T [--bad nan|up|zeroquat]
 
 Stdout: exactly one JSON line
-    {"predictions": [...], "histograms": [...],
+    {"predictions": [...], "histograms": [...], "statuses": [...],
      "first_publish_wall_s": float|null, "first_prediction_wall_s": float|null}
-(each prediction also carries "received_wall_s", when it arrived)
+(each prediction and status also carries "received_wall_s", when it arrived)
 with every field of every received sample (nested dicts, sequences as lists). Non-finite
 floats (NaN, +-inf) are written as null so the line is strict JSON.
 Exit code: 0 if at least one DustPrediction was received, 3 if not. Logs go to stderr.
@@ -158,17 +160,58 @@ class DustPrediction_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::DustPredi
     cloud_top_at_peak_m_stddev: float64 = 0.0
 
 
+@final
+@dataclasses.dataclass
+class PredictorStatus_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::PredictorStatus_"):
+    header: Header_ = field(default_factory=Header_)
+    status: uint8 = 0
+    kind: str = ""
+    message: str = ""
+    touchdown_velocity: Vector3_ = field(default_factory=Vector3_)
+    attitude: Quaternion_ = field(default_factory=Quaternion_)
+
+
+@final
+@dataclasses.dataclass
+class KeyValue_(IdlStruct, typename="diagnostic_msgs::msg::dds_::KeyValue_"):
+    key: str = ""
+    value: str = ""
+
+
+@final
+@dataclasses.dataclass
+class DiagnosticStatus_(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticStatus_"):
+    level: uint8 = 0  # `byte` in the .msg: one octet, as uint8
+    name: str = ""
+    message: str = ""
+    hardware_id: str = ""
+    values: sequence[KeyValue_] = field(default_factory=list)
+
+
+@final
+@dataclasses.dataclass
+class DiagnosticArray_(IdlStruct, typename="diagnostic_msgs::msg::dds_::DiagnosticArray_"):
+    header: Header_ = field(default_factory=Header_)
+    status: sequence[DiagnosticStatus_] = field(default_factory=list)
+
+
 STATUS_OK = 0
 STATUS_REJECTED_INPUT = 1
 STATUS_FAILED = 2
 STATUS_PREDICTING = 3
 SOURCE_DEM = 0
 SOURCE_ATLAS = 1
+# PredictorStatus.status
+REJECTED_INPUT = 1
+FAILED = 2
+PREDICTING = 3
 
 TOPIC_VELOCITY = "rt/lander/velocity"
 TOPIC_ATTITUDE = "rt/lander/attitude"
 TOPIC_PREDICTION = "rt/dust/prediction"
 TOPIC_HISTOGRAM = "rt/dust/height_histogram"
+TOPIC_STATUS = "rt/dust/status"
+TOPIC_DIAGNOSTICS = "rt/diagnostics"
 
 # Writers emit XCDR1 only (what ROS 2 sends and expects). Readers accept XCDR1 and XCDR2.
 XCDR1_ONLY = Policy.DataRepresentation(use_cdrv0_representation=True)
@@ -200,6 +243,16 @@ def output_reader_qos(durability: str = "transient_local") -> Qos:
         Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
         _durability(durability),
         Policy.History.KeepLast(1),
+        XCDR1_OR_2,
+    )
+
+
+def status_reader_qos() -> Qos:
+    """QoS of the status reader: reliable, volatile, keep last 10 (as the node offers)."""
+    return Qos(
+        Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
+        Policy.Durability.Volatile,
+        Policy.History.KeepLast(10),
         XCDR1_OR_2,
     )
 
@@ -256,6 +309,13 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
         "(volatile samples written before matching are lost); publishing starts anyway after it",
     )
     p.add_argument(
+        "--wait-ready-s",
+        type=float,
+        default=0.0,
+        help="first wait (at most this long) for the node's diagnostics to report its predictor "
+        "OK (bed loaded), so that no input arrives while it loads (default: do not wait)",
+    )
+    p.add_argument(
         "--frame-id", default="surface", help="header.frame_id of the inputs (default surface)"
     )
     p.add_argument(
@@ -296,14 +356,17 @@ def main(argv: List[str]) -> int:
     t_att = Topic(dp, TOPIC_ATTITUDE, QuaternionStamped_)
     t_pred = Topic(dp, TOPIC_PREDICTION, DustPrediction_)
     t_hist = Topic(dp, TOPIC_HISTOGRAM, HeightHistogram_)
+    t_status = Topic(dp, TOPIC_STATUS, PredictorStatus_)
 
     w_vel = DataWriter(pub, t_vel, qos=input_qos(args.writer_durability))
     w_att = DataWriter(pub, t_att, qos=input_qos(args.writer_durability))
     r_pred = DataReader(sub, t_pred, qos=output_reader_qos(args.reader_durability))
     r_hist = DataReader(sub, t_hist, qos=output_reader_qos(args.reader_durability))
+    r_status = DataReader(sub, t_status, qos=status_reader_qos())
 
     predictions: List[Any] = []
     histograms: List[Any] = []
+    statuses: List[Any] = []
     first_prediction_wall_s = None
 
     def poll() -> None:
@@ -323,6 +386,26 @@ def main(argv: List[str]) -> int:
                 continue
             histograms.append(to_jsonable(s))
             log(f"histogram: time_s={s.time_s} bins={len(s.counts)}")
+        for s in r_status.take(N=64):
+            if isinstance(s, InvalidSample):
+                continue
+            d = to_jsonable(s)
+            d["received_wall_s"] = time.time()
+            statuses.append(d)
+            log(f"status: status={s.status} kind={s.kind!r} message={s.message!r}")
+
+    if args.wait_ready_s > 0:
+        t_diag = Topic(dp, TOPIC_DIAGNOSTICS, DiagnosticArray_)
+        r_diag = DataReader(sub, t_diag, qos=status_reader_qos())
+        t0 = time.monotonic()
+        ready = False
+        while not ready and time.monotonic() - t0 < args.wait_ready_s:
+            for d in r_diag.take(N=16):
+                if isinstance(d, InvalidSample):
+                    continue
+                ready |= any(s.name.endswith(": predictor") and s.level == 0 for s in d.status)
+            time.sleep(0.05)
+        log(f"node ready: {ready} after {time.monotonic() - t0:.2f} s")
 
     # Wait (bounded) until the node's input readers match, so the volatile samples are not lost.
     t0 = time.monotonic()
@@ -375,17 +458,20 @@ def main(argv: List[str]) -> int:
         ("attitude writer", w_att, w_att.get_offered_incompatible_qos_status()),
         ("prediction reader", r_pred, r_pred.get_requested_incompatible_qos_status()),
         ("histogram reader", r_hist, r_hist.get_requested_incompatible_qos_status()),
+        ("status reader", r_status, r_status.get_requested_incompatible_qos_status()),
     ):
         if inc.total_count:
             log(f"{name}: INCOMPATIBLE QoS with {inc.total_count} remote endpoint(s), "
                 f"last policy id {inc.last_policy_id}")
     log(f"matched: prediction writers {r_pred.get_subscription_matched_status().current_count}, "
         f"histogram writers {r_hist.get_subscription_matched_status().current_count}")
-    log(f"received {len(predictions)} prediction(s), {len(histograms)} histogram(s)")
+    log(f"received {len(predictions)} prediction(s), {len(histograms)} histogram(s), "
+        f"{len(statuses)} status(es)")
 
     out = {
         "predictions": predictions,
         "histograms": histograms,
+        "statuses": statuses,
         "first_publish_wall_s": first_publish_wall_s,
         "first_prediction_wall_s": first_prediction_wall_s,
     }
