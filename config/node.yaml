@@ -10,13 +10,16 @@ discovery_range: LOCALHOST
 # inputs must be stamped in it (or in one of input.accepted_frames).
 frame_id: surface
 touchdown_model: constant           # or free_fall (needs /lander/altitude)
+# Relative names resolve in the node's namespace (`--ros-args -r __ns:=/lander_a` gives
+# /lander_a/lander/velocity, ...), so two nodes run side by side for two landers; a name starting
+# with / is absolute. `--ros-args -r lander/velocity:=/gnc/vel` remaps one.
 topics:
-  velocity: /lander/velocity        # geometry_msgs/msg/TwistStamped
-  attitude: /lander/attitude        # geometry_msgs/msg/QuaternionStamped
-  altitude: /lander/altitude        # sensor_msgs/msg/Range
-  prediction: /dust/prediction      # lunar_dust_msgs/msg/DustPrediction
-  height_histogram: /dust/height_histogram  # lunar_dust_msgs/msg/HeightHistogram
-  status: /dust/status              # lunar_dust_msgs/msg/PredictorStatus (refusals, runs, failures)
+  velocity: lander/velocity         # geometry_msgs/msg/TwistStamped
+  attitude: lander/attitude         # geometry_msgs/msg/QuaternionStamped
+  altitude: lander/altitude         # sensor_msgs/msg/Range
+  prediction: dust/prediction       # lunar_dust_msgs/msg/DustPrediction
+  height_histogram: dust/height_histogram   # lunar_dust_msgs/msg/HeightHistogram
+  status: dust/status               # lunar_dust_msgs/msg/PredictorStatus (refusals, runs, failures)
   diagnostics: /diagnostics         # diagnostic_msgs/msg/DiagnosticArray
 thresholds:                         # re-predict when the input changed by more than these
   speed_mps: 0.1

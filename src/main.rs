@@ -54,15 +54,45 @@ enum Command {
 
 /// Errors are printed as one chain of causes (`error: what: why`), never as a backtrace, and
 /// exit with status 1.
+///
+/// ROS arguments (`--ros-args ... [--]`, as `ros2 run` and `ros2 launch` append them) are split
+/// off before the command line is parsed and go to `node`; `--log-level` sets the log filter
+/// unless `RUST_LOG` does.
 fn main() -> std::process::ExitCode {
+    let argv: Vec<String> = std::env::args().collect();
+    let (own, ros) = lunar_dust::ros::args::split_ros_args(&argv);
+    let ros_level = lunar_dust::ros::args::RosArgs::parse(&ros, lunar_dust::ros::NODE_NAME)
+        .ok()
+        .and_then(|a| a.log_level)
+        .and_then(|l| lunar_dust::ros::args::log_filter(&l, lunar_dust::ros::NODE_NAME).ok());
     tracing_subscriber::fmt()
         .with_writer(std::io::stderr)
         .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn")),
+            tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| {
+                tracing_subscriber::EnvFilter::new(ros_level.unwrap_or("warn"))
+            }),
         )
         .init();
-    let result = match Cli::parse().command {
+    let command = Cli::parse_from(own).command;
+    #[cfg(feature = "node")]
+    let command = match command {
+        Command::Node(mut a) => {
+            a.ros_args = ros;
+            Command::Node(a)
+        }
+        other if !ros.is_empty() => {
+            let _ = other;
+            eprintln!("error: --ros-args: only `lunar-dust node` takes ROS arguments");
+            return std::process::ExitCode::from(2);
+        }
+        other => other,
+    };
+    #[cfg(not(feature = "node"))]
+    if !ros.is_empty() {
+        eprintln!("error: --ros-args: this build has no ROS 2 node (feature `node`)");
+        return std::process::ExitCode::from(2);
+    }
+    let result = match command {
         Command::Predict(a) => cli::predict::run(a),
         Command::Sweep(a) => cli::sweep::run(a),
         Command::Atlas(a) => cli::atlas::run(a),

@@ -1,6 +1,10 @@
 //! The command line's parsing and its errors: flags take the forms the help shows, and a bad
 //! value is named before any bed is loaded.
 
+#[cfg(feature = "node")]
+#[allow(dead_code)] // the DDS domain helper is for the node tests
+mod netns;
+
 use std::process::{Command, Output};
 
 fn lunar_dust(args: &[&str]) -> Output {
@@ -119,4 +123,85 @@ fn every_subcommand_has_help() {
             "{sub} --help points outside the repository: {text}"
         );
     }
+}
+
+/// ROS arguments and parameters the node cannot take are refused, naming what is wrong, before
+/// any DDS participant exists. Inside a loopback-only namespace all the same: an argument
+/// wrongly accepted would start a node, which a timeout then stops.
+#[cfg(feature = "node")]
+#[test]
+fn bad_ros_arguments_and_parameters_are_refused_by_name() {
+    if !netns::enter("bad_ros_arguments_and_parameters_are_refused_by_name") {
+        return;
+    }
+    for (ros, needle) in [
+        (&["-p", "max_rate_hz:=-1"][..], "max_rate_hz"),
+        (&["-p", "thresholds.speed_mps:=fast"], "parameters"),
+        (&["-p", "no_such_key:=1"], "no_such_key"),
+        (&["-p", "thresholds:=1"], "names a group"),
+        (&["-p", "use_sim_time:=true"], "use_sim_time"),
+        (&["-r", "__ns:=lander_a"], "absolute"),
+        (&["-r", "lander/velocity:=9bad"], "topics.velocity"),
+        (
+            &["--params-file", "/no/such/params.yaml"],
+            "/no/such/params.yaml",
+        ),
+        (&["--log-level", "loud"], "loud"),
+        (&["--frobnicate"], "unknown ROS argument"),
+    ] {
+        let mut args = vec![
+            "20",
+            env!("CARGO_BIN_EXE_lunar-dust"),
+            "node",
+            "--config",
+            "config/node.yaml",
+            "--ros-args",
+        ];
+        args.extend_from_slice(ros);
+        let o = Command::new("timeout")
+            .args(&args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .expect("timeout (coreutils)");
+        assert_ne!(o.status.code(), Some(124), "{ros:?} started a node");
+        assert!(!o.status.success(), "{ros:?} accepted");
+        let e = stderr(&o);
+        assert!(e.contains(needle), "{ros:?}: {e}");
+        assert!(!e.contains("panicked"), "{ros:?}: {e}");
+    }
+    // The shipped parameters file and the launch file's forms are accepted: the node starts
+    // (and runs until the timeout stops it).
+    let o = Command::new("timeout")
+        .args([
+            "3",
+            env!("CARGO_BIN_EXE_lunar-dust"),
+            "node",
+            "--config",
+            "config/node.yaml",
+        ])
+        .args([
+            "--ros-args",
+            "-r",
+            "__ns:=/lander_a",
+            "-r",
+            "__node:=dust_a",
+        ])
+        .args([
+            "--params-file",
+            "config/node_params.yaml",
+            "--log-level",
+            "info",
+        ])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(124), "{}", stderr(&o));
+    assert!(stderr(&o).contains("/lander_a/dust_a"), "{}", stderr(&o));
+    let o = lunar_dust(&["predict", "--ros-args", "-p", "x:=1"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("only `lunar-dust node`"),
+        "{}",
+        stderr(&o)
+    );
 }

@@ -14,21 +14,60 @@ fn node_config_is_validated_and_ros_environment_is_honoured() {
     assert!(err("topicz: {}\n").contains("topicz"));
     assert!(err("max_rate_hz: -1\n").contains("max_rate_hz"));
     assert!(err("thresholds: { speed_mps: .nan }\n").contains("thresholds.speed_mps"));
-    assert!(err("topics: { velocity: lander/velocity }\n").contains("topics.velocity"));
+    // Relative names are allowed (they resolve in the node's namespace); bad names are not.
+    assert!(err("topics: { velocity: lander//velocity }\n").contains("topics.velocity"));
+    assert!(err("topics: { velocity: 9lander/velocity }\n").contains("topics.velocity"));
     assert!(err("domain_id: 300\n").contains("domain_id"));
     assert!(err("discovery_range: EVERYWHERE\n").contains("t.yaml"));
     assert!(err("input: { quaternion_norm_tolerance: 0 }\n").contains("quaternion_norm_tolerance"));
-    assert!(err("topics: { status: dust/status }\n").contains("topics.status"));
+    assert!(err("topics: { status: dust/status/ }\n").contains("topics.status"));
     assert!(err("diagnostics: { stale_after_s: 0 }\n").contains("diagnostics.stale_after_s"));
     assert!(err("diagnostics: { stale: 1 }\n").contains("stale"));
     assert!(err("frame_id: /surface\n").contains("frame_id"));
     let e = err("input: { accepted_frames: [sim_ground, \"lander base\"] }\n");
     assert!(e.contains("input.accepted_frames[1]"), "{e}");
     // The shipped file spells out the defaults of the new keys.
-    assert_eq!(shipped.topics.status, "/dust/status");
+    assert_eq!(shipped.topics.status, "dust/status");
     assert_eq!(shipped.frame_id, "surface");
     assert!(shipped.input.accepted_frames.is_empty());
     assert_eq!(shipped.diagnostics.stale_after_s, 2.0);
+    // ROS parameters set configuration keys (nested with '.'), validated as the file is; the
+    // shipped relative names resolve in the node's namespace, the absolute one does not move.
+    let ros = lunar_dust::ros::args::RosArgs::parse(
+        &[
+            "--ros-args",
+            "-r",
+            "__ns:=/lander_a",
+            "-r",
+            "lander/altitude:=/radar/range",
+        ]
+        .map(String::from),
+        lunar_dust::ros::NODE_NAME,
+    )
+    .unwrap();
+    let mut c = shipped.clone();
+    c.apply_parameters(&[
+        ("max_rate_hz".into(), serde_json::json!(2.5)),
+        ("thresholds.speed_mps".into(), serde_json::json!(0.3)),
+        ("touchdown_model".into(), serde_json::json!("free_fall")),
+    ])
+    .unwrap();
+    assert_eq!((c.max_rate_hz, c.thresholds.speed_mps), (2.5, 0.3));
+    c.resolve_topics(&ros).unwrap();
+    assert_eq!(c.topics.velocity, "/lander_a/lander/velocity");
+    assert_eq!(c.topics.prediction, "/lander_a/dust/prediction");
+    assert_eq!(c.topics.altitude, "/radar/range");
+    assert_eq!(c.topics.diagnostics, "/diagnostics");
+    let refused = |k: &str, v: serde_json::Value| {
+        shipped
+            .clone()
+            .apply_parameters(&[(k.into(), v)])
+            .unwrap_err()
+            .to_string()
+    };
+    assert!(refused("max_rate_hz", serde_json::json!(0)).contains("max_rate_hz"));
+    assert!(refused("thresholds.nope", serde_json::json!(1)).contains("thresholds.nope"));
+    assert!(refused("touchdown_model", serde_json::json!("hover")).contains("parameters"));
     let extra =
         NodeConfig::from_yaml("input: { accepted_frames: [sim_ground] }\n", "t.yaml").unwrap();
     assert_eq!(extra.input.accepted_frames, ["sim_ground"]);

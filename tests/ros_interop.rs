@@ -170,3 +170,105 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
     };
     assert!(status.success(), "node exit {status:?}");
 }
+
+/// Two nodes side by side for two landers, told apart by their ROS arguments only (rcl's
+/// grammar): namespaces, a node name, a remapped input and a parameter. Each Cyclone DDS peer
+/// drives one node under its resolved names and hears that node's answer, and only that one.
+#[test]
+fn two_namespaced_nodes_answer_their_own_lander() {
+    if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
+        interop::ensure_cyclonedds();
+    }
+    if !netns::enter("two_namespaced_nodes_answer_their_own_lander") {
+        return;
+    }
+    let domain = netns::domain();
+    let start = |ros: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
+            .args([
+                "node",
+                "--config",
+                "tests/data/node_tiny_node.yaml",
+                "--domain-id",
+                &domain.to_string(),
+                "--ros-args",
+            ])
+            .args(ros)
+            .env("RUST_LOG", "lunar_dust=info")
+            .spawn()
+            .expect("node")
+    };
+    let mut a = start(&[
+        "-r",
+        "__ns:=/lander_a",
+        "-r",
+        "__node:=dust_a",
+        "-p",
+        "max_rate_hz:=5.0",
+    ]);
+    let mut b = start(&["-r", "__ns:=/lander_b", "-r", "lander/velocity:=/gnc/vel_b"]);
+    let (for_a, for_b) = std::thread::scope(|s| {
+        let pa = s.spawn(|| {
+            interop::peer(
+                domain,
+                &[
+                    "--velocity-topic",
+                    "/lander_a/lander/velocity",
+                    "--attitude-topic",
+                    "/lander_a/lander/attitude",
+                    "--dust-ns",
+                    "/lander_a",
+                    "--vz",
+                    "-2.0",
+                    "--wait-s",
+                    "60",
+                ],
+            )
+        });
+        let pb = s.spawn(|| {
+            interop::peer(
+                domain,
+                &[
+                    "--velocity-topic",
+                    "/gnc/vel_b",
+                    "--attitude-topic",
+                    "/lander_b/lander/attitude",
+                    "--dust-ns",
+                    "/lander_b",
+                    "--vx",
+                    "0.3",
+                    "--vz",
+                    "-1.5",
+                    "--wait-s",
+                    "60",
+                ],
+            )
+        });
+        (pa.join().unwrap(), pb.join().unwrap())
+    });
+    for (node, (report, code), vx, vz) in [("a", &for_a, 0.0, -2.0), ("b", &for_b, 0.3, -1.5)] {
+        assert_eq!(*code, 0, "node {node}: no prediction: {report}");
+        let answers = report["predictions"].as_array().unwrap();
+        assert!(!answers.is_empty(), "{report}");
+        for p in answers {
+            let v = &p["touchdown_velocity"];
+            assert_eq!(
+                (v["x"].as_f64().unwrap(), v["z"].as_f64().unwrap()),
+                (vx, vz),
+                "node {node} answered another lander: {p}"
+            );
+        }
+    }
+    for n in [&mut a, &mut b] {
+        interop::kill(n.id(), 15);
+        let deadline = Instant::now() + Duration::from_secs(10);
+        let status = loop {
+            if let Some(s) = n.try_wait().unwrap() {
+                break s;
+            }
+            assert!(Instant::now() < deadline, "node did not stop on SIGTERM");
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        assert!(status.success(), "node exit {status:?}");
+    }
+}

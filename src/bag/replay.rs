@@ -276,6 +276,11 @@ impl ReplayPlan {
         cfg: &NodeConfig,
         remap: &[(String, String)],
     ) -> Result<Self, BagError> {
+        // The replay names topics as a node in the root namespace would.
+        let mut cfg = cfg.clone();
+        cfg.resolve_topics(&crate::ros::args::RosArgs::default())
+            .map_err(|e| BagError::Other(e.to_string()))?;
+        let cfg = &cfg;
         let bag = Bag::open(input)?;
         let path = bag.path.display().to_string();
         let node_name = |bag_name: &str| {

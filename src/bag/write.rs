@@ -246,7 +246,8 @@ impl BagWriter {
         let schema = definitions::schema_text(ty)
             .ok_or_else(|| BagError::Other(format!("no definition of {ty}")))?;
         let hash = definitions::rihs01(ty);
-        self.add_topic_with_schema(topic, ty, &schema, qos, hash.as_deref())
+        let topic = crate::ros::config::root_name(topic);
+        self.add_topic_with_schema(&topic, ty, &schema, qos, hash.as_deref())
     }
 
     /// Adds the node's two lander inputs, velocity (`TwistStamped`) then attitude

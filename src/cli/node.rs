@@ -2,9 +2,11 @@
 
 use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context as _, Result};
 use clap::Args;
 
+use lunar_dust::ros::NODE_NAME;
+use lunar_dust::ros::args::RosArgs;
 use lunar_dust::ros::config::NodeConfig;
 
 /// Arguments of `node`.
@@ -24,6 +26,11 @@ pub struct NodeArgs {
     /// readable.
     #[arg(long, value_name = "DIR|FILE.mcap")]
     pub record: Option<PathBuf>,
+    /// ROS arguments after `--ros-args` (rcl's grammar): `-r __node:=NAME`, `-r __ns:=/NS`,
+    /// `-r FROM:=TO`, `-p KEY:=VALUE` (a key of the configuration, nested keys joined by
+    /// `.`), `--params-file FILE`, `--log-level LEVEL`. Split off the command line by `main`.
+    #[arg(skip)]
+    pub ros_args: Vec<String>,
 }
 
 /// Runs the node on a two-thread tokio runtime (the DEM runs on its own worker thread).
@@ -33,12 +40,24 @@ pub fn run(a: NodeArgs) -> Result<()> {
         cfg.domain_id = a.domain_id;
         cfg.validate()?;
     }
+    let ros = RosArgs::parse(&a.ros_args, NODE_NAME)?;
+    let params = ros.parameters(NODE_NAME)?;
+    if let Some((_, v)) = params.iter().rev().find(|(k, _)| k == "use_sim_time") {
+        if v != &serde_json::Value::Bool(false) {
+            anyhow::bail!(
+                "parameter use_sim_time:={v}: simulated time (/clock) is not supported by this node yet"
+            );
+        }
+    }
+    cfg.apply_parameters(&params)
+        .with_context(|| format!("applying ROS parameters to {}", a.config.display()))?;
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()?;
-    rt.block_on(lunar_dust::node::run(
+    rt.block_on(lunar_dust::node::run_with(
         cfg,
+        &ros,
         a.record.as_deref(),
         lunar_dust::node::shutdown_signal(),
     ))

@@ -24,6 +24,7 @@ use crate::bag::record::Recorder;
 use crate::bag::s_from_ns;
 use crate::bag::write::{OfferedQos, TopicId};
 use crate::config::LandingConfig;
+use crate::ros::args::RosArgs;
 use crate::ros::config::{NodeConfig, split_topic};
 use crate::ros::definitions as defs;
 use crate::ros::diagnostics::{AtlasState, Diagnostics, InputTopic};
@@ -35,8 +36,7 @@ use crate::ros::msgs::{
     Range, Time, TwistStamped,
 };
 
-/// The node's ROS name.
-pub const NODE_NAME: &str = "lunar_dust_predictor";
+pub use crate::ros::NODE_NAME;
 
 /// Streams `sub` into `tx` (wrapped by `wrap`) from a task of its own, until either side ends;
 /// an undecodable message is logged and skipped.
@@ -138,11 +138,25 @@ pub async fn run(
     record: Option<&Path>,
     shutdown: impl std::future::Future<Output = ()>,
 ) -> Result<()> {
+    run_with(cfg, &RosArgs::default(), record, shutdown).await
+}
+
+/// [`run`] under the ROS arguments `ros`: the node's name and namespace, its topics expanded
+/// in that namespace and remapped (parameters are the caller's: [`NodeConfig::apply_parameters`]).
+pub async fn run_with(
+    mut cfg: NodeConfig,
+    ros: &RosArgs,
+    record: Option<&Path>,
+    shutdown: impl std::future::Future<Output = ()>,
+) -> Result<()> {
+    cfg.resolve_topics(ros)?;
+    let node_name = ros.node_name(NODE_NAME).to_string();
+    let namespace = ros.namespace().to_string();
     let landing = LandingConfig::load(&cfg.predictor_config)
         .with_context(|| format!("predictor_config {}", cfg.predictor_config.display()))?;
     let domain = cfg.resolved_domain()?;
     let range = cfg.resolved_discovery()?;
-    tracing::info!("{NODE_NAME}: domain {domain}, discovery {range:?}");
+    tracing::info!("{namespace}/{node_name}: domain {domain}, discovery {range:?}");
     let recording = record
         .map(|p| Recording::start(p, &cfg.topics))
         .transpose()?;
@@ -150,7 +164,7 @@ pub async fn run(
         .context("creating the ROS 2 context")?;
     let mut node = context
         .new_node(
-            NodeName::new("/", NODE_NAME).context("node name")?,
+            NodeName::new(&namespace, &node_name).context("node name")?,
             NodeOptions::new().enable_rosout(false),
         )
         .context("creating the ROS 2 node")?;
@@ -213,7 +227,7 @@ pub async fn run(
     forward(alt_sub, "altitude", Input::Altitude, in_tx);
 
     let mut gate = Gate::new(&cfg, &landing);
-    let mut diag = Diagnostics::new(NODE_NAME, &cfg, record);
+    let mut diag = Diagnostics::new(&node_name, &cfg, record);
     // The atlas loads off the async threads (diagnostics say so meanwhile); due inputs wait
     // for it. A bad one leaves the node on the DEM path, saying why.
     let mut atlas: Option<AtlasPath> = None;
@@ -333,7 +347,7 @@ pub async fn run(
                 match loaded.map_err(|e| format!("loading the atlas: {e}")).and_then(|r| r) {
                     Ok(a) => {
                         if let Some(p) = &cfg.atlas {
-                            tracing::info!("{NODE_NAME}: atlas {}", p.display());
+                            tracing::info!("{node_name}: atlas {}", p.display());
                         }
                         atlas = Some(a);
                         diag.atlas = AtlasState::Ready;
@@ -415,7 +429,7 @@ pub async fn run(
             }
         }
     }
-    tracing::info!("{NODE_NAME}: shutting down");
+    tracing::info!("{node_name}: shutting down");
     {
         let (lock, cv) = &*slot;
         lock.lock().unwrap_or_else(|e| e.into_inner()).stop = true;

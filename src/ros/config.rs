@@ -5,6 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
+use super::args::RosArgs;
 use crate::config::{ConfigError, parse_yaml, read_text};
 
 /// How far DDS discovery reaches (ROS 2's `ROS_AUTOMATIC_DISCOVERY_RANGE`).
@@ -53,12 +54,12 @@ pub struct Topics {
 impl Default for Topics {
     fn default() -> Self {
         Topics {
-            velocity: "/lander/velocity".into(),
-            attitude: "/lander/attitude".into(),
-            altitude: "/lander/altitude".into(),
-            prediction: "/dust/prediction".into(),
-            height_histogram: "/dust/height_histogram".into(),
-            status: "/dust/status".into(),
+            velocity: "lander/velocity".into(),
+            attitude: "lander/attitude".into(),
+            altitude: "lander/altitude".into(),
+            prediction: "dust/prediction".into(),
+            height_histogram: "dust/height_histogram".into(),
+            status: "dust/status".into(),
             diagnostics: "/diagnostics".into(),
         }
     }
@@ -259,7 +260,81 @@ impl NodeConfig {
             ("topics.status", &t.status),
             ("topics.diagnostics", &t.diagnostics),
         ] {
-            split_topic(name).map_err(|why| invalid(key, name, &why))?;
+            // Relative and `~/` names are allowed: they resolve in the node's namespace.
+            super::args::expand(name, "/", super::NODE_NAME)
+                .map_err(|why| invalid(key, name, &why.0))?;
+        }
+        Ok(())
+    }
+
+    /// Applies ROS parameters (`--params-file`, `-p`; [`RosArgs::parameters`]): each name is a
+    /// key of `config/node.yaml`, nested keys joined with `.` (`thresholds.speed_mps`), and the
+    /// result is validated as the file is. `use_sim_time` is ROS's own and is read by
+    /// the node; any other unknown name is refused.
+    pub fn apply_parameters(
+        &mut self,
+        params: &[(String, serde_json::Value)],
+    ) -> Result<(), ConfigError> {
+        let mut doc =
+            serde_json::to_value(&*self).map_err(|e| invalid("parameters", e, "serializable"))?;
+        for (name, value) in params {
+            if name == "use_sim_time" {
+                continue;
+            }
+            let mut at = &mut doc;
+            let parts: Vec<&str> = name.split('.').collect();
+            for (i, part) in parts.iter().enumerate() {
+                let known = at.as_object().is_some_and(|m| m.contains_key(*part));
+                // Optional keys (`domain_id`, `atlas`, ...) are present as null when unset.
+                if !known {
+                    return Err(invalid(
+                        &format!("parameter {name}"),
+                        value,
+                        "is not a parameter of this node (the keys of config/node.yaml, nested keys joined with '.')",
+                    ));
+                }
+                let next = &mut at[*part];
+                if i + 1 < parts.len() && !next.is_object() {
+                    return Err(invalid(
+                        &format!("parameter {name}"),
+                        value,
+                        "is not a parameter of this node",
+                    ));
+                }
+                at = next;
+            }
+            if at.is_object() {
+                return Err(invalid(
+                    &format!("parameter {name}"),
+                    value,
+                    "names a group: set its keys one by one",
+                ));
+            }
+            *at = value.clone();
+        }
+        let cfg: NodeConfig = serde_json::from_value(doc)
+            .map_err(|e| invalid("parameters", e, "each value of the type its key takes"))?;
+        cfg.validate()?;
+        *self = cfg;
+        Ok(())
+    }
+
+    /// The topic names fully qualified: expanded in the node's namespace and remapped as
+    /// `ros` says (rcl's rules, [`super::args`]).
+    pub fn resolve_topics(&mut self, ros: &RosArgs) -> Result<(), ConfigError> {
+        let t = &mut self.topics;
+        for (key, name) in [
+            ("topics.velocity", &mut t.velocity),
+            ("topics.attitude", &mut t.attitude),
+            ("topics.altitude", &mut t.altitude),
+            ("topics.prediction", &mut t.prediction),
+            ("topics.height_histogram", &mut t.height_histogram),
+            ("topics.status", &mut t.status),
+            ("topics.diagnostics", &mut t.diagnostics),
+        ] {
+            *name = ros
+                .resolve(name, super::NODE_NAME)
+                .map_err(|why| invalid(key, &*name, &why.0))?;
         }
         Ok(())
     }
@@ -315,6 +390,14 @@ fn check_frame(key: &str, name: &str) -> Result<(), ConfigError> {
         ));
     }
     Ok(())
+}
+
+/// A topic name of the configuration fully qualified in the root namespace, without remaps:
+/// how the bag writer, the replay and `predict --record` name topics (the node applies its own
+/// namespace and remaps, [`NodeConfig::resolve_topics`]). A name that does not expand is
+/// returned as is, for the caller's own check to report.
+pub fn root_name(name: &str) -> String {
+    super::args::expand(name, "/", super::NODE_NAME).unwrap_or_else(|_| name.to_string())
 }
 
 /// Splits an absolute ROS topic name `/a/b/c` into namespace `/a/b` and base name `c`.

@@ -9,11 +9,16 @@
 //! | [`input`] | from the latest messages to a touchdown, or a reason to refuse (pure logic) |
 //! | [`gate`] | the node's decisions on an explicit clock (shared with the bag replay) |
 //! | [`diagnostics`] | the node's `/diagnostics` statuses and their levels, on an explicit clock |
+//! | [`args`] | `--ros-args`: node name, namespace, remappings, parameters (rcl's grammar) |
 //! | [`definitions`] | the `.msg` texts of every type used (bag schemas, schema checks) |
 
+pub mod args;
 pub mod config;
 pub mod definitions;
 pub mod diagnostics;
 pub mod gate;
 pub mod input;
 pub mod msgs;
+
+/// The node's default ROS name (`-r __node:=NAME` renames it).
+pub const NODE_NAME: &str = "lunar_dust_predictor";

@@ -278,6 +278,12 @@ def stamp_now() -> Time_:
 def parse_args(argv: List[str]) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--domain", type=int, default=0)
+    p.add_argument("--velocity-topic", default="/lander/velocity",
+                   help="ROS name the velocity is published on")
+    p.add_argument("--attitude-topic", default="/lander/attitude",
+                   help="ROS name the attitude is published on")
+    p.add_argument("--dust-ns", default="",
+                   help="namespace of the node's dust/* outputs (e.g. /lander_a)")
     p.add_argument("--vx", type=float, default=0.0)
     p.add_argument("--vy", type=float, default=0.0)
     p.add_argument("--vz", type=float, default=-2.0)
@@ -352,11 +358,11 @@ def main(argv: List[str]) -> int:
     pub = Publisher(dp)
     sub = Subscriber(dp)
 
-    t_vel = Topic(dp, TOPIC_VELOCITY, TwistStamped_)
-    t_att = Topic(dp, TOPIC_ATTITUDE, QuaternionStamped_)
-    t_pred = Topic(dp, TOPIC_PREDICTION, DustPrediction_)
-    t_hist = Topic(dp, TOPIC_HISTOGRAM, HeightHistogram_)
-    t_status = Topic(dp, TOPIC_STATUS, PredictorStatus_)
+    t_vel = Topic(dp, "rt" + args.velocity_topic, TwistStamped_)
+    t_att = Topic(dp, "rt" + args.attitude_topic, QuaternionStamped_)
+    t_pred = Topic(dp, "rt" + args.dust_ns + TOPIC_PREDICTION[2:], DustPrediction_)
+    t_hist = Topic(dp, "rt" + args.dust_ns + TOPIC_HISTOGRAM[2:], HeightHistogram_)
+    t_status = Topic(dp, "rt" + args.dust_ns + TOPIC_STATUS[2:], PredictorStatus_)
 
     w_vel = DataWriter(pub, t_vel, qos=input_qos(args.writer_durability))
     w_att = DataWriter(pub, t_att, qos=input_qos(args.writer_durability))
