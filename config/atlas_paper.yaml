@@ -12,3 +12,9 @@ tolerance:
   speed_mps: 0.05
   angle_deg: 1.0
   tilt_deg: 1.0
+# Carried into the atlas's header. The bed's measured bias (docs/atlas.md, "Bed extent").
+metadata:
+  bed: "config/paper_disc.yaml's trough, 2 disc diameters wide: not converged in width"
+  bed_bias: "vs a trough 3 diameters wide at 2 m/s vertical: peak levitated count +15 % there (2021 vs 1754 +- 122 over 3 seeds here), scale height -21 % (23.5 vs 29.8 +- 2.5 mm); read answers as this trough's"
+  symmetry: "flat isotropic bed: tilt azimuth relative to the velocity's, folded into [0, 180]"
+  tilt: "level disc only (tilt_deg 0, answered within 1 deg); a tilted touchdown goes to the DEM"

@@ -5,7 +5,7 @@
 # fully qualified name /lander_a/lunar_dust_predictor) to that one only.
 /**:
   ros__parameters:
-    use_sim_time: false          # simulated time (/clock) is not supported yet: false only
+    use_sim_time: false          # true: judge and stamp by /clock (ros2 bag play --clock)
     max_rate_hz: 1.0             # predictions started per second at most
     thresholds:                  # re-predict when the touchdown changed by more than these
       speed_mps: 0.1

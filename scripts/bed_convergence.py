@@ -10,7 +10,7 @@ several bed seeds, two runs at a time on one thread each, and prints a table of 
         --config config/paper_disc.yaml --widths 2,2.667,3.556 --seeds 1,2,3 --out conv
 
 Results already in OUT (one JSON per run) are reused, so an interrupted study resumes. The
-beds are cached in OUT/beds. docs/bed-convergence.md holds the table this produced.
+beds are cached in OUT/beds. docs/atlas.md ("Bed extent") holds the table this produced.
 """
 import argparse
 import concurrent.futures as cf

@@ -139,7 +139,7 @@ fn bad_ros_arguments_and_parameters_are_refused_by_name() {
         (&["-p", "thresholds.speed_mps:=fast"], "parameters"),
         (&["-p", "no_such_key:=1"], "no_such_key"),
         (&["-p", "thresholds:=1"], "names a group"),
-        (&["-p", "use_sim_time:=true"], "use_sim_time"),
+        (&["-p", "use_sim_time:=maybe"], "use_sim_time"),
         (&["-r", "__ns:=lander_a"], "absolute"),
         (&["-r", "lander/velocity:=9bad"], "topics.velocity"),
         (

@@ -272,3 +272,60 @@ fn two_namespaced_nodes_answer_their_own_lander() {
         assert!(status.success(), "node exit {status:?}");
     }
 }
+
+/// Simulated time, as `ros2 bag play --clock` gives it: the peer plays a clock from 2001 on
+/// `/clock` and stamps its inputs by it. With `use_sim_time` the node judges and stamps by that
+/// clock and answers; without, the same inputs are 25 years old and all refused.
+#[test]
+fn with_use_sim_time_the_node_judges_inputs_by_clock() {
+    if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
+        interop::ensure_cyclonedds();
+    }
+    if !netns::enter("with_use_sim_time_the_node_judges_inputs_by_clock") {
+        return;
+    }
+    let domain = netns::domain();
+    let t0_s = 1.0e9; // 2001-09-09
+    let run = |ros: &[&str], wait_s: &str| {
+        let mut node = Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
+            .args(["node", "--config", "tests/data/node_tiny_node.yaml"])
+            .args(["--domain-id", &domain.to_string(), "--ros-args"])
+            .args(ros)
+            .env("RUST_LOG", "lunar_dust=info")
+            .spawn()
+            .expect("node");
+        let report = interop::peer(
+            domain,
+            &["--sim-time-s", &t0_s.to_string(), "--wait-s", wait_s],
+        );
+        interop::kill(node.id(), 15);
+        assert!(node.wait().unwrap().success());
+        report
+    };
+    let (sim, code) = run(&["-p", "use_sim_time:=true"], "60");
+    assert_eq!(code, 0, "no prediction under simulated time: {sim}");
+    let p = &sim["predictions"][0];
+    let stamp = p["header"]["stamp"]["sec"].as_f64().unwrap();
+    assert!(
+        (t0_s..t0_s + 120.0).contains(&stamp),
+        "stamp {stamp}: not the simulated time"
+    );
+    for s in sim["statuses"].as_array().unwrap() {
+        assert!(
+            s["kind"] == "dem_run"
+                || s["kind"] == "clock_missing"
+                || s["kind"] == "attitude_missing",
+            "{s}"
+        );
+    }
+    let (wall, _) = run(&["-p", "use_sim_time:=false"], "4");
+    assert_eq!(wall["predictions"], serde_json::json!([]), "{wall}");
+    assert!(
+        wall["statuses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|s| s["kind"] == "stamp_too_old"),
+        "{wall}"
+    );
+}

@@ -42,13 +42,6 @@ pub fn run(a: NodeArgs) -> Result<()> {
     }
     let ros = RosArgs::parse(&a.ros_args, NODE_NAME)?;
     let params = ros.parameters(NODE_NAME)?;
-    if let Some((_, v)) = params.iter().rev().find(|(k, _)| k == "use_sim_time") {
-        if v != &serde_json::Value::Bool(false) {
-            anyhow::bail!(
-                "parameter use_sim_time:={v}: simulated time (/clock) is not supported by this node yet"
-            );
-        }
-    }
     cfg.apply_parameters(&params)
         .with_context(|| format!("applying ROS parameters to {}", a.config.display()))?;
     let rt = tokio::runtime::Builder::new_multi_thread()

@@ -8,6 +8,7 @@ mod dds;
 mod worker;
 
 use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::{Duration, Instant};
 
@@ -32,8 +33,8 @@ use crate::ros::gate::{
     AtlasPath, Gate, Input, Outcome, outcome_messages, predicting_message, rejection_message,
 };
 use crate::ros::msgs::{
-    DiagnosticArray, DustPrediction, Header, HeightHistogram, PredictorStatus, QuaternionStamped,
-    Range, Time, TwistStamped,
+    Clock, DiagnosticArray, DustPrediction, Header, HeightHistogram, PredictorStatus,
+    QuaternionStamped, Range, Time, TwistStamped,
 };
 
 pub use crate::ros::NODE_NAME;
@@ -124,7 +125,7 @@ fn input_topic(m: &Input) -> (InputTopic, Time) {
     }
 }
 
-fn now_ns() -> u64 {
+fn wall_ns() -> u64 {
     let d = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap_or_default();
@@ -152,6 +153,24 @@ pub async fn run_with(
     cfg.resolve_topics(ros)?;
     let node_name = ros.node_name(NODE_NAME).to_string();
     let namespace = ros.namespace().to_string();
+    let use_sim_time = match ros
+        .parameters(NODE_NAME)?
+        .iter()
+        .rev()
+        .find(|(k, _)| k == "use_sim_time")
+    {
+        None => false,
+        Some((_, serde_json::Value::Bool(b))) => *b,
+        Some((_, v)) => anyhow::bail!("parameter use_sim_time:={v}: must be true or false"),
+    };
+    // The node's clock (ROS's `use_sim_time`): the wall clock, or the latest `/clock` (0 until
+    // one arrives). Everything that judges or records by time reads it, so a bag played with
+    // `--clock` is judged by its own time and a recording replays as the node decided.
+    let sim_ns = use_sim_time.then(|| Arc::new(AtomicU64::new(0)));
+    let now_ns = || match &sim_ns {
+        Some(t) => t.load(Ordering::Acquire),
+        None => wall_ns(),
+    };
     let landing = LandingConfig::load(&cfg.predictor_config)
         .with_context(|| format!("predictor_config {}", cfg.predictor_config.display()))?;
     let domain = cfg.resolved_domain()?;
@@ -225,6 +244,30 @@ pub async fn run_with(
     forward(vel_sub, "velocity", Input::Velocity, in_tx.clone());
     forward(att_sub, "attitude", Input::Attitude, in_tx.clone());
     forward(alt_sub, "altitude", Input::Altitude, in_tx);
+    let (clock_tx, mut clock_rx) = mpsc::unbounded_channel::<u64>();
+    if let Some(sim) = &sim_ns {
+        let name = ros.resolve("/clock", NODE_NAME)?;
+        let clock_topic = topic(&node, &name, "rosgraph_msgs", "Clock", &iq)?;
+        let clock_sub = node.create_subscription::<Clock>(&clock_topic, Some(iq.clone()))?;
+        let sim = sim.clone();
+        tokio::spawn(async move {
+            let mut s = std::pin::pin!(clock_sub.async_stream());
+            while let Some(r) = s.next().await {
+                match r {
+                    Ok((c, _)) => {
+                        let t = c.clock;
+                        let ns = (t.sec.max(0) as u64) * 1_000_000_000 + t.nanosec as u64;
+                        sim.store(ns, Ordering::Release);
+                        if clock_tx.send(ns).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => tracing::warn!("clock: undecodable message: {e:?}"),
+                }
+            }
+        });
+        tracing::info!("{node_name}: simulated time from {name}");
+    }
 
     let mut gate = Gate::new(&cfg, &landing);
     let mut diag = Diagnostics::new(&node_name, &cfg, record);
@@ -269,7 +312,7 @@ pub async fn run_with(
     // A failure of the node itself (no bed, no atlas): stamped now, no touchdown concerned.
     let node_failure = |kind: &str, message: &str| PredictorStatus {
         header: Header {
-            stamp: Time::now(),
+            stamp: Time::from_secs_f64(s_from_ns(now_ns())),
             frame_id: cfg.frame_id.clone(),
         },
         status: PredictorStatus::FAILED,
@@ -359,10 +402,23 @@ pub async fn run_with(
                     }
                 }
             }
+            Some(_) = clock_rx.recv() => {
+                if ready {
+                    start_due!(now_ns());
+                }
+            }
             Some(m) = in_rx.recv() => {
                 // One clock reading for the rules and the recording, so a replay of the
                 // recording decides exactly as the node did.
                 let t_ns = now_ns();
+                if sim_ns.is_some() && t_ns == 0 {
+                    let why = "use_sim_time is set and no /clock has arrived yet: the input cannot be judged".to_string();
+                    if let Some(r) = gate.refuse_input(&m, crate::ros::input::kinds::CLOCK_MISSING, why, 0.0) {
+                        tracing::warn!("input rejected ({}): {}", r.kind, r.message);
+                        publish_status(rejection_message(&r, &cfg.frame_id));
+                    }
+                    continue;
+                }
                 let (which, stamp) = input_topic(&m);
                 diag.input(which, stamp, s_from_ns(t_ns));
                 if let Some(r) = &recording {
@@ -417,7 +473,7 @@ pub async fn run_with(
             _ = diag_tick.tick() => {
                 let now = s_from_ns(now_ns());
                 let msg = DiagnosticArray {
-                    header: Header { stamp: Time::now(), frame_id: cfg.frame_id.clone() },
+                    header: Header { stamp: Time::from_secs_f64(s_from_ns(now_ns())), frame_id: cfg.frame_id.clone() },
                     status: vec![diag.inputs_status(&gate, now), diag.predictor_status(now)],
                 };
                 if let Some(r) = &recording {

@@ -136,6 +136,32 @@ impl Gate {
         }
     }
 
+    /// Refuses `m` unjudged, for a reason outside the input rules (of `kind`, in `message`):
+    /// counted and rate-limited like any refusal.
+    pub fn refuse_input(
+        &mut self,
+        m: &Input,
+        kind: &'static str,
+        message: String,
+        now_s: f64,
+    ) -> Option<Rejection> {
+        let (velocity, attitude, stamp) = match m {
+            Input::Velocity(v) => (v.twist.linear, Default::default(), v.header.stamp),
+            Input::Attitude(a) => (Default::default(), a.quaternion, a.header.stamp),
+            Input::Altitude(r) => (Default::default(), Default::default(), r.header.stamp),
+        };
+        self.refuse(
+            Rejection {
+                kind,
+                message,
+                velocity,
+                attitude,
+                stamp,
+            },
+            now_s,
+        )
+    }
+
     fn refuse(&mut self, r: Rejection, now_s: f64) -> Option<Rejection> {
         *self.rejected.entry(r.kind).or_default() += 1;
         self.last_rejection = Some((now_s, r.clone()));

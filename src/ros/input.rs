@@ -58,6 +58,8 @@ pub mod kinds {
     pub const QUATERNION_NOT_UNIT: &str = "quaternion_not_unit";
     /// A negative or non-finite range.
     pub const RANGE_INVALID: &str = "range_invalid";
+    /// `use_sim_time` is set and no `/clock` has arrived yet: there is no "now" to judge by.
+    pub const CLOCK_MISSING: &str = "clock_missing";
     /// A stamp further in the future than `input.max_future_s`.
     pub const STAMP_IN_FUTURE: &str = "stamp_in_future";
     /// A stamp older than `input.max_age_s`.

@@ -42,6 +42,13 @@ impl Time {
     }
 }
 
+/// `rosgraph_msgs/msg/Clock`: the simulated time (`/clock`, read with `use_sim_time`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Clock {
+    /// The current time.
+    pub clock: Time,
+}
+
 /// `std_msgs/msg/Header`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Header {

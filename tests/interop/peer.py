@@ -78,6 +78,12 @@ class Time_(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
 
 @final
 @dataclasses.dataclass
+class Clock_(IdlStruct, typename="rosgraph_msgs::msg::dds_::Clock_"):
+    clock: Time_ = field(default_factory=Time_)
+
+
+@final
+@dataclasses.dataclass
 class Header_(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
     stamp: Time_ = field(default_factory=Time_)
     frame_id: str = ""
@@ -270,8 +276,17 @@ def to_jsonable(obj: Any) -> Any:
     return obj
 
 
+# With --sim-time-s T0 the peer plays a simulated clock (as `ros2 bag play --clock` does): it
+# publishes rosgraph_msgs/Clock on /clock, T0 plus the wall time since it started, and stamps
+# its inputs with that time.
+SIM_T0_NS = None
+SIM_START_NS = time.time_ns()
+
+
 def stamp_now() -> Time_:
     ns = time.time_ns()
+    if SIM_T0_NS is not None:
+        ns = SIM_T0_NS + (ns - SIM_START_NS)
     return Time_(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
@@ -282,6 +297,8 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
                    help="ROS name the velocity is published on")
     p.add_argument("--attitude-topic", default="/lander/attitude",
                    help="ROS name the attitude is published on")
+    p.add_argument("--sim-time-s", type=float, default=None,
+                   help="play a simulated clock on /clock from this time (s since the epoch)")
     p.add_argument("--dust-ns", default="",
                    help="namespace of the node's dust/* outputs (e.g. /lander_a)")
     p.add_argument("--vx", type=float, default=0.0)
@@ -341,6 +358,9 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
 
 def main(argv: List[str]) -> int:
     args = parse_args(argv)
+    global SIM_T0_NS
+    if args.sim_time_s is not None:
+        SIM_T0_NS = int(args.sim_time_s * 1e9)
 
     vx, vy, vz = args.vx, args.vy, args.vz
     qx, qy, qz, qw = args.qx, args.qy, args.qz, args.qw
@@ -366,6 +386,11 @@ def main(argv: List[str]) -> int:
 
     w_vel = DataWriter(pub, t_vel, qos=input_qos(args.writer_durability))
     w_att = DataWriter(pub, t_att, qos=input_qos(args.writer_durability))
+    w_clock = None
+    if args.sim_time_s is not None:
+        # rclcpp's ClockQoS: best effort, keep last 1.
+        w_clock = DataWriter(pub, Topic(dp, "rt/clock", Clock_), qos=Qos(
+            Policy.Reliability.BestEffort, Policy.History.KeepLast(1), XCDR1_ONLY))
     r_pred = DataReader(sub, t_pred, qos=output_reader_qos(args.reader_durability))
     r_hist = DataReader(sub, t_hist, qos=output_reader_qos(args.reader_durability))
     r_status = DataReader(sub, t_status, qos=status_reader_qos())
@@ -434,6 +459,8 @@ def main(argv: List[str]) -> int:
     while True:
         now = time.monotonic()
         if published < args.count and now >= next_pub:
+            if w_clock is not None:
+                w_clock.write(Clock_(clock=stamp_now()))
             header = Header_(stamp=stamp_now(), frame_id=args.frame_id)
             vz_now = vz + args.ramp_vz_mps_per_s * (published * args.period_s)
             w_vel.write(TwistStamped_(
