@@ -21,6 +21,7 @@ topics:
   height_histogram: dust/height_histogram   # lunar_dust_msgs/msg/HeightHistogram
   status: dust/status               # lunar_dust_msgs/msg/PredictorStatus (refusals, runs, failures)
   diagnostics: /diagnostics         # diagnostic_msgs/msg/DiagnosticArray
+  markers: dust/markers             # visualization_msgs/msg/MarkerArray (RViz, Foxglove 3-D)
 thresholds:                         # re-predict when the input changed by more than these
   speed_mps: 0.1
   angle_deg: 2.0

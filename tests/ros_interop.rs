@@ -151,6 +151,30 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
         hist["bin_edges_m"].as_array().unwrap().len(),
         peak.count.len() + 1
     );
+    // The 3-D markers (RViz / Foxglove): a DELETEALL, one disc per non-empty band of the
+    // histogram at peak, and a label with the cloud top and the peak count.
+    let arrays = good["markers"].as_array().unwrap();
+    let m = arrays
+        .last()
+        .unwrap_or_else(|| panic!("no markers: {good}"))["markers"]
+        .as_array()
+        .unwrap()
+        .clone();
+    assert_eq!(m[0]["action"], 3, "{m:?}");
+    let bands = m.iter().filter(|x| x["ns"] == "dust_bands").count();
+    assert_eq!(bands, counts.iter().filter(|&&c| c > 0).count());
+    assert!(
+        m.iter()
+            .all(|x| x["action"] == 3 || x["header"]["frame_id"] == "surface")
+    );
+    let label = m.iter().find(|x| x["type"] == 9).expect("a label");
+    assert!(
+        label["text"]
+            .as_str()
+            .unwrap()
+            .contains(&format!("{} grains (DEM)", direct.peak_levitated_count)),
+        "{label}"
+    );
     let latency =
         ok["received_wall_s"].as_f64().unwrap() - good["first_publish_wall_s"].as_f64().unwrap();
     println!(

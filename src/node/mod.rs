@@ -32,8 +32,9 @@ use crate::ros::diagnostics::{AtlasState, Diagnostics, InputTopic};
 use crate::ros::gate::{
     AtlasPath, Gate, Input, Outcome, outcome_messages, predicting_message, rejection_message,
 };
+use crate::ros::markers::cloud_markers;
 use crate::ros::msgs::{
-    Clock, DiagnosticArray, DustPrediction, Header, HeightHistogram, PredictorStatus,
+    Clock, DiagnosticArray, DustPrediction, Header, HeightHistogram, MarkerArray, PredictorStatus,
     QuaternionStamped, Range, Time, TwistStamped,
 };
 
@@ -238,6 +239,9 @@ pub async fn run_with(
     let hist_pub = node.create_publisher::<HeightHistogram>(&hist_topic, Some(lq.clone()))?;
     let status_pub = node.create_publisher::<PredictorStatus>(&status_topic, Some(sq.clone()))?;
     let diag_pub = node.create_publisher::<DiagnosticArray>(&diag_topic, Some(dq.clone()))?;
+    let marker_topic = topic(&node, &t.markers, "visualization_msgs", "MarkerArray", &lq)?;
+    let marker_pub = node.create_publisher::<MarkerArray>(&marker_topic, Some(lq.clone()))?;
+    let disc_diameter_m = landing.lander.disc_diameter_m;
 
     // Each subscription streams into one channel from its own task.
     let (in_tx, mut in_rx) = mpsc::unbounded_channel::<Input>();
@@ -285,6 +289,7 @@ pub async fn run_with(
 
     // Publishes (and records) an answer on the prediction topic, and its histogram.
     let publish = |msg: DustPrediction, hist: Option<HeightHistogram>| {
+        let msg_for_markers = msg.clone();
         if let Some(r) = &recording {
             r.rec.record(r.prediction, now_ns(), &msg);
         }
@@ -292,6 +297,12 @@ pub async fn run_with(
             tracing::warn!("publishing a prediction: {e:?}");
         }
         if let Some(h) = hist {
+            // The markers are drawn from the answer (not recorded: they follow from the
+            // prediction and the histogram, which are).
+            if let Err(e) = marker_pub.publish(cloud_markers(&msg_for_markers, &h, disc_diameter_m))
+            {
+                tracing::warn!("publishing the markers: {e:?}");
+            }
             if let Some(r) = &recording {
                 r.rec.record(r.histogram, now_ns(), &h);
             }

@@ -49,6 +49,8 @@ pub struct Topics {
     pub status: String,
     /// `diagnostic_msgs/msg/DiagnosticArray` out.
     pub diagnostics: String,
+    /// `visualization_msgs/msg/MarkerArray` out: the cloud for RViz and Foxglove's 3-D view.
+    pub markers: String,
 }
 
 impl Default for Topics {
@@ -61,6 +63,7 @@ impl Default for Topics {
             height_histogram: "dust/height_histogram".into(),
             status: "dust/status".into(),
             diagnostics: "/diagnostics".into(),
+            markers: "dust/markers".into(),
         }
     }
 }
@@ -259,6 +262,7 @@ impl NodeConfig {
             ("topics.height_histogram", &t.height_histogram),
             ("topics.status", &t.status),
             ("topics.diagnostics", &t.diagnostics),
+            ("topics.markers", &t.markers),
         ] {
             // Relative and `~/` names are allowed: they resolve in the node's namespace.
             super::args::expand(name, "/", super::NODE_NAME)
@@ -331,6 +335,7 @@ impl NodeConfig {
             ("topics.height_histogram", &mut t.height_histogram),
             ("topics.status", &mut t.status),
             ("topics.diagnostics", &mut t.diagnostics),
+            ("topics.markers", &mut t.markers),
         ] {
             *name = ros
                 .resolve(name, super::NODE_NAME)

@@ -10,6 +10,7 @@
 //! | [`gate`] | the node's decisions on an explicit clock (shared with the bag replay) |
 //! | [`diagnostics`] | the node's `/diagnostics` statuses and their levels, on an explicit clock |
 //! | [`args`] | `--ros-args`: node name, namespace, remappings, parameters (rcl's grammar) |
+//! | [`markers`] | the dust cloud as RViz / Foxglove markers (`visualization_msgs/MarkerArray`) |
 //! | [`definitions`] | the `.msg` texts of every type used (bag schemas, schema checks) |
 
 pub mod args;
@@ -18,6 +19,7 @@ pub mod definitions;
 pub mod diagnostics;
 pub mod gate;
 pub mod input;
+pub mod markers;
 pub mod msgs;
 
 /// The node's default ROS name (`-r __node:=NAME` renames it).

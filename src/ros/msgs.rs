@@ -416,3 +416,137 @@ impl DustPrediction {
         }
     }
 }
+
+/// `geometry_msgs/msg/Point`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Point {
+    /// x, m.
+    pub x: f64,
+    /// y, m.
+    pub y: f64,
+    /// z, m.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Pose`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pose {
+    /// Position.
+    pub position: Point,
+    /// Orientation.
+    pub orientation: Quaternion,
+}
+
+/// `std_msgs/msg/ColorRGBA`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ColorRgba {
+    /// Red, 0 to 1.
+    pub r: f32,
+    /// Green, 0 to 1.
+    pub g: f32,
+    /// Blue, 0 to 1.
+    pub b: f32,
+    /// Opacity, 0 to 1.
+    pub a: f32,
+}
+
+/// `builtin_interfaces/msg/Duration`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RosDuration {
+    /// Seconds.
+    pub sec: i32,
+    /// Nanoseconds within the second.
+    pub nanosec: u32,
+}
+
+/// `sensor_msgs/msg/CompressedImage` (a marker's embedded texture; left empty here).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CompressedImage {
+    /// Header.
+    pub header: Header,
+    /// `jpeg` or `png`.
+    pub format: String,
+    /// The image.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/msg/UVCoordinate`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct UvCoordinate {
+    /// u, 0 to 1.
+    pub u: f32,
+    /// v, 0 to 1.
+    pub v: f32,
+}
+
+/// `visualization_msgs/msg/MeshFile` (a marker's embedded mesh; left empty here).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MeshFile {
+    /// File name (its extension names the format).
+    pub filename: String,
+    /// The file's bytes.
+    pub data: Vec<u8>,
+}
+
+/// `visualization_msgs/msg/Marker`, as Humble and Jazzy define it (with the texture and
+/// embedded-mesh fields).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Marker {
+    /// Header: the frame the pose is in.
+    pub header: Header,
+    /// Namespace: with `id`, the marker's key.
+    pub ns: String,
+    /// Id within the namespace.
+    pub id: i32,
+    /// Shape (`CYLINDER`, `TEXT_VIEW_FACING`, ...).
+    #[serde(rename = "type")]
+    pub type_: i32,
+    /// `ADD`, `DELETE` or `DELETEALL`.
+    pub action: i32,
+    /// Pose in the header's frame.
+    pub pose: Pose,
+    /// Size, m (a text's height in `z`).
+    pub scale: Vector3,
+    /// Colour.
+    pub color: ColorRgba,
+    /// How long it stays (0: until replaced).
+    pub lifetime: RosDuration,
+    /// Re-transformed every frame.
+    pub frame_locked: bool,
+    /// Points (line and list types).
+    pub points: Vec<Point>,
+    /// Per-point colours.
+    pub colors: Vec<ColorRgba>,
+    /// Texture URI.
+    pub texture_resource: String,
+    /// Embedded texture.
+    pub texture: CompressedImage,
+    /// Texture coordinates.
+    pub uv_coordinates: Vec<UvCoordinate>,
+    /// Text (`TEXT_VIEW_FACING`).
+    pub text: String,
+    /// Mesh URI.
+    pub mesh_resource: String,
+    /// Embedded mesh.
+    pub mesh_file: MeshFile,
+    /// Use the mesh's own materials.
+    pub mesh_use_embedded_materials: bool,
+}
+
+impl Marker {
+    /// A cylinder along z.
+    pub const CYLINDER: i32 = 3;
+    /// Text that always faces the camera.
+    pub const TEXT_VIEW_FACING: i32 = 9;
+    /// Add or replace.
+    pub const ADD: i32 = 0;
+    /// Delete every marker of the topic.
+    pub const DELETEALL: i32 = 3;
+}
+
+/// `visualization_msgs/msg/MarkerArray`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MarkerArray {
+    /// The markers, applied in order.
+    pub markers: Vec<Marker>,
+}

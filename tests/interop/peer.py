@@ -51,7 +51,7 @@ from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.internal import InvalidSample  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.idl.annotations import final  # noqa: E402
-from cyclonedds.idl.types import float64, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32  # noqa: E402
 from cyclonedds.pub import DataWriter, Publisher  # noqa: E402
 from cyclonedds.sub import DataReader, Subscriber  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
@@ -125,6 +125,90 @@ class TwistStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::TwistStamped_
 class QuaternionStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::QuaternionStamped_"):
     header: Header_ = field(default_factory=Header_)
     quaternion: Quaternion_ = field(default_factory=Quaternion_)
+
+
+# visualization_msgs/MarkerArray as Humble and Jazzy define it (with textures, embedded meshes).
+@final
+@dataclasses.dataclass
+class Point_(IdlStruct, typename="geometry_msgs::msg::dds_::Point_"):
+    x: float64 = 0.0
+    y: float64 = 0.0
+    z: float64 = 0.0
+
+
+@final
+@dataclasses.dataclass
+class Pose_(IdlStruct, typename="geometry_msgs::msg::dds_::Pose_"):
+    position: Point_ = field(default_factory=Point_)
+    orientation: Quaternion_ = field(default_factory=Quaternion_)
+
+
+@final
+@dataclasses.dataclass
+class ColorRGBA_(IdlStruct, typename="std_msgs::msg::dds_::ColorRGBA_"):
+    r: float32 = 0.0
+    g: float32 = 0.0
+    b: float32 = 0.0
+    a: float32 = 0.0
+
+
+@final
+@dataclasses.dataclass
+class Duration_(IdlStruct, typename="builtin_interfaces::msg::dds_::Duration_"):
+    sec: int32 = 0
+    nanosec: uint32 = 0
+
+
+@final
+@dataclasses.dataclass
+class CompressedImage_(IdlStruct, typename="sensor_msgs::msg::dds_::CompressedImage_"):
+    header: Header_ = field(default_factory=Header_)
+    format: str = ""
+    data: sequence[uint8] = field(default_factory=list)
+
+
+@final
+@dataclasses.dataclass
+class UVCoordinate_(IdlStruct, typename="visualization_msgs::msg::dds_::UVCoordinate_"):
+    u: float32 = 0.0
+    v: float32 = 0.0
+
+
+@final
+@dataclasses.dataclass
+class MeshFile_(IdlStruct, typename="visualization_msgs::msg::dds_::MeshFile_"):
+    filename: str = ""
+    data: sequence[uint8] = field(default_factory=list)
+
+
+@final
+@dataclasses.dataclass
+class Marker_(IdlStruct, typename="visualization_msgs::msg::dds_::Marker_"):
+    header: Header_ = field(default_factory=Header_)
+    ns: str = ""
+    id: int32 = 0
+    type: int32 = 0
+    action: int32 = 0
+    pose: Pose_ = field(default_factory=Pose_)
+    scale: Vector3_ = field(default_factory=Vector3_)
+    color: ColorRGBA_ = field(default_factory=ColorRGBA_)
+    lifetime: Duration_ = field(default_factory=Duration_)
+    frame_locked: bool = False
+    points: sequence[Point_] = field(default_factory=list)
+    colors: sequence[ColorRGBA_] = field(default_factory=list)
+    texture_resource: str = ""
+    texture: CompressedImage_ = field(default_factory=CompressedImage_)
+    uv_coordinates: sequence[UVCoordinate_] = field(default_factory=list)
+    text: str = ""
+    mesh_resource: str = ""
+    mesh_file: MeshFile_ = field(default_factory=MeshFile_)
+    mesh_use_embedded_materials: bool = False
+
+
+@final
+@dataclasses.dataclass
+class MarkerArray_(IdlStruct, typename="visualization_msgs::msg::dds_::MarkerArray_"):
+    markers: sequence[Marker_] = field(default_factory=list)
 
 
 @final
@@ -393,6 +477,9 @@ def main(argv: List[str]) -> int:
             Policy.Reliability.BestEffort, Policy.History.KeepLast(1), XCDR1_ONLY))
     r_pred = DataReader(sub, t_pred, qos=output_reader_qos(args.reader_durability))
     r_hist = DataReader(sub, t_hist, qos=output_reader_qos(args.reader_durability))
+    t_markers = Topic(dp, "rt" + args.dust_ns + "/dust/markers", MarkerArray_)
+    r_markers = DataReader(sub, t_markers, qos=output_reader_qos(args.reader_durability))
+    markers = []
     r_status = DataReader(sub, t_status, qos=status_reader_qos())
 
     predictions: List[Any] = []
@@ -417,6 +504,10 @@ def main(argv: List[str]) -> int:
                 continue
             histograms.append(to_jsonable(s))
             log(f"histogram: time_s={s.time_s} bins={len(s.counts)}")
+        for s in r_markers.take(N=64):
+            if isinstance(s, InvalidSample):
+                continue
+            markers.append(to_jsonable(s))
         for s in r_status.take(N=64):
             if isinstance(s, InvalidSample):
                 continue
@@ -505,6 +596,7 @@ def main(argv: List[str]) -> int:
         "predictions": predictions,
         "histograms": histograms,
         "statuses": statuses,
+        "markers": markers,
         "first_publish_wall_s": first_publish_wall_s,
         "first_prediction_wall_s": first_prediction_wall_s,
     }
