@@ -34,3 +34,6 @@ input:
   accepted_frames: []               # other names of the surface frame the inputs may carry
 diagnostics:
   stale_after_s: 2.0                # inputs' status STALE after this long without input
+# The ~/predict service's mapping onto DDS: `enhanced` for clients on rmw_fastrtps (ROS 2's
+# default RMW) or rmw_connextdds, `cyclone` for clients on rmw_cyclonedds.
+service_mapping: enhanced

@@ -10,6 +10,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/HeightHistogram.msg"
   "msg/DustPrediction.msg"
   "msg/PredictorStatus.msg"
+  "srv/Predict.srv"
   DEPENDENCIES std_msgs geometry_msgs
 )
 

@@ -353,3 +353,87 @@ fn with_use_sim_time_the_node_judges_inputs_by_clock() {
         "{wall}"
     );
 }
+
+/// The `~/predict` service through a third-party client: Cyclone DDS's Python binding calls it
+/// as rmw_cyclonedds does (request and reply topics, its 16-byte request header; the node runs
+/// with `service_mapping: cyclone`). A what-if is answered with the predictor's own values and
+/// nothing is published on the topics; bad requests are refused, saying why.
+#[test]
+fn the_predict_service_answers_what_ifs_and_refuses_bad_ones() {
+    if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
+        interop::ensure_cyclonedds();
+    }
+    if !netns::enter("the_predict_service_answers_what_ifs_and_refuses_bad_ones") {
+        return;
+    }
+    let domain = netns::domain();
+    let landing = LandingConfig::load(Path::new("tests/data/node_tiny.yaml")).unwrap();
+    let direct = Predictor::new(landing, &mut |_| {})
+        .unwrap()
+        .predict(
+            &Touchdown {
+                velocity_mps: [0.3, 0.0, -1.8].into(),
+                attitude_wxyz: common::LEVEL,
+            },
+            &Overrides::default(),
+            &mut |_| {},
+        )
+        .unwrap();
+    let mut node = Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
+        .args(["node", "--config", "tests/data/node_tiny_node.yaml"])
+        .args(["--domain-id", &domain.to_string(), "--ros-args"])
+        .args(["-r", "__ns:=/lander_a", "-p", "service_mapping:=cyclone"])
+        .env("RUST_LOG", "lunar_dust=info")
+        .spawn()
+        .expect("node");
+    let requests = serde_json::json!([
+        {"vx": 0.3, "vz": -1.8},
+        {"vz": 1.0},
+        {"vz": -2.0, "qw": 0.5},
+    ]);
+    let (report, code) = interop::peer(
+        domain,
+        &[
+            "--service",
+            "/lander_a/lunar_dust_predictor/predict",
+            "--requests",
+            &requests.to_string(),
+            "--wait-s",
+            "60",
+        ],
+    );
+    interop::kill(node.id(), 15);
+    assert!(node.wait().unwrap().success());
+    assert_eq!(code, 0, "{report}");
+    let replies = report["replies"].as_array().unwrap();
+    assert_eq!(replies.len(), 3, "{report}");
+    let ok = &replies[0];
+    assert_eq!(ok["accepted"], true, "{ok}");
+    let p = &ok["prediction"];
+    assert_eq!(p["max_height_m"].as_f64().unwrap(), direct.max_height_m);
+    assert_eq!(
+        p["peak_levitated_count"].as_u64().unwrap() as usize,
+        direct.peak_levitated_count
+    );
+    assert_eq!(
+        p["cloud_top_at_peak_m"].as_f64().unwrap(),
+        direct.cloud_top_at_peak_m
+    );
+    assert_eq!(p["touchdown_velocity"]["x"].as_f64().unwrap(), 0.3);
+    assert_eq!(p["source"], 0, "the tiny node has no atlas: a DEM answer");
+    assert_eq!(replies[1]["accepted"], false);
+    assert!(
+        replies[1]["message"]
+            .as_str()
+            .unwrap()
+            .contains("touchdown refused"),
+        "{}",
+        replies[1]
+    );
+    assert_eq!(replies[2]["accepted"], false);
+    assert!(
+        replies[2]["message"].as_str().unwrap().contains("norm"),
+        "{}",
+        replies[2]
+    );
+}

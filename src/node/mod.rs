@@ -26,7 +26,7 @@ use crate::bag::s_from_ns;
 use crate::bag::write::{OfferedQos, TopicId};
 use crate::config::LandingConfig;
 use crate::ros::args::RosArgs;
-use crate::ros::config::{NodeConfig, split_topic};
+use crate::ros::config::{NodeConfig, ServiceMapping, split_topic};
 use crate::ros::definitions as defs;
 use crate::ros::diagnostics::{AtlasState, Diagnostics, InputTopic};
 use crate::ros::gate::{
@@ -34,11 +34,14 @@ use crate::ros::gate::{
 };
 use crate::ros::markers::cloud_markers;
 use crate::ros::msgs::{
-    Clock, DiagnosticArray, DustPrediction, Header, HeightHistogram, MarkerArray, PredictorStatus,
-    QuaternionStamped, Range, Time, TwistStamped,
+    Clock, DiagnosticArray, DustPrediction, Header, HeightHistogram, MarkerArray, PredictRequest,
+    PredictResponse, PredictorStatus, QuaternionStamped, Range, Time, TwistStamped,
 };
 
 pub use crate::ros::NODE_NAME;
+
+impl ros2_client::Message for PredictRequest {}
+impl ros2_client::Message for PredictResponse {}
 
 /// Streams `sub` into `tx` (wrapped by `wrap`) from a task of its own, until either side ends;
 /// an undecodable message is logged and skipped.
@@ -242,6 +245,47 @@ pub async fn run_with(
     let marker_topic = topic(&node, &t.markers, "visualization_msgs", "MarkerArray", &lq)?;
     let marker_pub = node.create_publisher::<MarkerArray>(&marker_topic, Some(lq.clone()))?;
     let disc_diameter_m = landing.lander.disc_diameter_m;
+    // What-if predictions on ~/predict; requests stream into the loop from a task of their own.
+    let service_name = ros.resolve("~/predict", NODE_NAME)?;
+    let (sns, sbase) =
+        split_topic(&service_name).map_err(|e| anyhow::anyhow!("service {service_name}: {e}"))?;
+    let mapping = match cfg.service_mapping {
+        ServiceMapping::Enhanced => ros2_client::ServiceMapping::Enhanced,
+        ServiceMapping::Cyclone => ros2_client::ServiceMapping::Cyclone,
+    };
+    let server = Arc::new(
+        node.create_server::<PredictRequest, PredictResponse>(
+            mapping,
+            &Name::new(&sns, &sbase)
+                .map_err(|e| anyhow::anyhow!("service {service_name}: {e:?}"))?,
+            &ros2_client::ServiceTypeName::new("lunar_dust_msgs", "Predict"),
+            sq.clone(),
+            sq.clone(),
+        )
+        .with_context(|| format!("service {service_name}"))?,
+    );
+    let (req_tx, mut req_rx) = mpsc::unbounded_channel();
+    {
+        let server = server.clone();
+        tokio::spawn(async move {
+            loop {
+                match server.async_receive_request().await {
+                    Ok(r) => {
+                        if req_tx.send(r).is_err() {
+                            break;
+                        }
+                    }
+                    Err(e) => tracing::warn!("~/predict: undecodable request: {e:?}"),
+                }
+            }
+        });
+    }
+    let what_if_limits = (cfg.input.clone(), landing.touchdown.clone());
+    let respond = |id: ros2_client::RmwRequestId, r: PredictResponse| {
+        if let Err(e) = server.send_response(id, r) {
+            tracing::warn!("~/predict: replying: {e:?}");
+        }
+    };
 
     // Each subscription streams into one channel from its own task.
     let (in_tx, mut in_rx) = mpsc::unbounded_channel::<Input>();
@@ -413,6 +457,38 @@ pub async fn run_with(
                     }
                 }
             }
+            Some((id, req)) = req_rx.recv() => {
+                let stamp = Time::from_secs_f64(s_from_ns(now_ns()));
+                let c = match crate::ros::input::what_if(req.touchdown_velocity, req.attitude, &what_if_limits.0, &what_if_limits.1, stamp) {
+                    Ok(c) => c,
+                    Err(why) => {
+                        tracing::warn!("~/predict refused: {why}");
+                        respond(id, PredictResponse { accepted: false, message: why, ..PredictResponse::default() });
+                        continue;
+                    }
+                };
+                let from_atlas = match (&atlas, req.use_dem) {
+                    (Some(a), false) => Some(a.answer(&c)),
+                    _ => None,
+                };
+                match from_atlas {
+                    Some(Ok(outcome)) => {
+                        let r = match outcome_messages(&c, &outcome, &cfg.frame_id) {
+                            Ok((msg, _)) => PredictResponse { accepted: true, message: msg.message.clone(), prediction: msg },
+                            Err(st) => PredictResponse { accepted: false, message: st.message, ..PredictResponse::default() },
+                        };
+                        respond(id, r);
+                    }
+                    other => {
+                        if let Some(Err(why)) = other {
+                            tracing::info!("~/predict: {why}: answered by the DEM");
+                        }
+                        let (lock, cv) = &*slot;
+                        lock.lock().unwrap_or_else(|e| e.into_inner()).what_if.push_back((id, c));
+                        cv.notify_one();
+                    }
+                }
+            }
             Some(_) = clock_rx.recv() => {
                 if ready {
                     start_due!(now_ns());
@@ -450,6 +526,14 @@ pub async fn run_with(
                         publish_status(node_failure(KIND_BED_UNAVAILABLE, e));
                     }
                     diag.worker = s;
+                }
+                WorkerEvent::WhatIfDone((id, c), r, wall) => {
+                    tracing::info!("~/predict: DEM answer in {wall:.1} s");
+                    let r = match outcome_messages(&c, &Outcome::dem(*r, String::new()), &cfg.frame_id) {
+                        Ok((msg, _)) => PredictResponse { accepted: true, message: msg.message.clone(), prediction: msg },
+                        Err(st) => PredictResponse { accepted: false, message: st.message, ..PredictResponse::default() },
+                    };
+                    respond(id, r);
                 }
                 WorkerEvent::Started((job, note)) => {
                     publish_status(predicting_message(&job, &note, &cfg.frame_id));

@@ -14,11 +14,22 @@ use crate::ros::input::Candidate;
 /// A DEM job: the touchdown, and a note for its message (why the DEM answers).
 pub(super) type Job = (Candidate, String);
 
-/// The job slot: a newer job replaces a pending one, so no stale work queues.
+/// A what-if request of the `~/predict` service: answered to its caller, never published.
+pub(super) type WhatIf = (ros2_client::RmwRequestId, Candidate);
+
+/// The job slot: a newer job replaces a pending one, so no stale work queues. What-if requests
+/// queue (each has a caller waiting) and go first.
 #[derive(Default)]
 pub(super) struct Slot {
     pub(super) job: Option<Job>,
+    pub(super) what_if: std::collections::VecDeque<WhatIf>,
     pub(super) stop: bool,
+}
+
+/// What the worker takes next.
+enum Work {
+    Job(Job),
+    WhatIf(WhatIf),
 }
 
 pub(super) enum WorkerEvent {
@@ -26,6 +37,8 @@ pub(super) enum WorkerEvent {
     /// A DEM run starts for this job.
     Started(Job),
     Done(Job, Box<Result<crate::predict::Prediction, String>>, f64),
+    /// A what-if DEM run is done.
+    WhatIfDone(WhatIf, Box<Result<crate::predict::Prediction, String>>, f64),
 }
 
 pub(super) fn spawn_worker(
@@ -47,26 +60,40 @@ pub(super) fn spawn_worker(
         };
         let _ = events.send(WorkerEvent::State(WorkerState::Idle));
         loop {
-            let job = {
+            let work = {
                 let (lock, cv) = &*slot;
                 let mut s = lock.lock().unwrap_or_else(|e| e.into_inner());
-                while s.job.is_none() && !s.stop {
+                while s.job.is_none() && s.what_if.is_empty() && !s.stop {
                     s = cv.wait(s).unwrap_or_else(|e| e.into_inner());
                 }
                 if s.stop {
                     return;
                 }
-                s.job.take()
+                match s.what_if.pop_front() {
+                    Some(w) => Work::WhatIf(w),
+                    None => match s.job.take() {
+                        Some(j) => Work::Job(j),
+                        None => continue,
+                    },
+                }
             };
-            let Some(job) = job else { continue };
             let _ = events.send(WorkerEvent::State(WorkerState::Predicting));
-            let _ = events.send(WorkerEvent::Started(job.clone()));
+            let touchdown = match &work {
+                Work::Job(job) => {
+                    let _ = events.send(WorkerEvent::Started(job.clone()));
+                    job.0.touchdown
+                }
+                Work::WhatIf((_, c)) => c.touchdown,
+            };
             let t = Instant::now();
             let r = predictor
-                .predict(&job.0.touchdown, &Overrides::default(), &mut |_| {})
+                .predict(&touchdown, &Overrides::default(), &mut |_| {})
                 .map_err(|e| e.to_string());
             let wall = t.elapsed().as_secs_f64();
-            let _ = events.send(WorkerEvent::Done(job, Box::new(r), wall));
+            let _ = events.send(match work {
+                Work::Job(job) => WorkerEvent::Done(job, Box::new(r), wall),
+                Work::WhatIf(w) => WorkerEvent::WhatIfDone(w, Box::new(r), wall),
+            });
             let _ = events.send(WorkerEvent::State(WorkerState::Idle));
         }
     })

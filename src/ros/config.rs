@@ -31,6 +31,18 @@ pub enum TouchdownModel {
     FreeFall,
 }
 
+/// How a service's requests and replies map onto DDS topics: the RMW implementations differ
+/// (ROS 2's RPC-over-DDS mappings), and a client only reaches a server of its own mapping.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ServiceMapping {
+    /// rmw_fastrtps (ROS 2's default RMW) and rmw_connextdds: the request's identity in the
+    /// RTPS inline QoS ("enhanced" RPC over DDS).
+    Enhanced,
+    /// rmw_cyclonedds: a 16-byte header (client GUID half, sequence number) before the payload.
+    Cyclone,
+}
+
 /// Topic names (ROS names).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -161,6 +173,8 @@ pub struct NodeConfig {
     /// A prediction atlas built from `predictor_config` (relative to this file): each due
     /// input is answered from it at once. None: every answer is a DEM run.
     pub atlas: Option<PathBuf>,
+    /// The `~/predict` service's mapping onto DDS (the RMW its clients use).
+    pub service_mapping: ServiceMapping,
     /// With an atlas: also run the DEM for the latest touchdown whenever the DEM is free, and
     /// publish its answer when it is done (if no newer touchdown has superseded it).
     pub refine_with_dem: bool,
@@ -180,6 +194,7 @@ impl Default for NodeConfig {
             input: InputLimits::default(),
             diagnostics: DiagnosticsConfig::default(),
             atlas: None,
+            service_mapping: ServiceMapping::Enhanced,
             refine_with_dem: true,
         }
     }

@@ -323,6 +323,51 @@ impl InputRules {
     }
 }
 
+/// The touchdown of a what-if request (the `~/predict` service): the velocity as given, the
+/// attitude normalised (within `quaternion_norm_tolerance` of unit), checked against the
+/// predictor's limits as a topic input is. The error says what is wrong with which value.
+pub fn what_if(
+    velocity: Vector3,
+    attitude: Quaternion,
+    limits: &InputLimits,
+    touchdown: &TouchdownConfig,
+    stamp: Time,
+) -> Result<Candidate, String> {
+    let q = attitude;
+    let parts = [velocity.x, velocity.y, velocity.z, q.x, q.y, q.z, q.w];
+    if parts.iter().any(|x| !x.is_finite()) {
+        return Err(format!(
+            "touchdown_velocity ({}, {}, {}) or attitude ({}, {}, {}, {}) is not finite",
+            velocity.x, velocity.y, velocity.z, q.x, q.y, q.z, q.w
+        ));
+    }
+    let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+    if (n - 1.0).abs() > limits.quaternion_norm_tolerance {
+        return Err(format!(
+            "attitude (x {}, y {}, z {}, w {}) has norm {n:.6}, not 1 within {}",
+            q.x, q.y, q.z, q.w, limits.quaternion_norm_tolerance
+        ));
+    }
+    let qn = Quaternion {
+        x: q.x / n,
+        y: q.y / n,
+        z: q.z / n,
+        w: q.w / n,
+    };
+    let td = Touchdown {
+        velocity_mps: Vec3::new(velocity.x, velocity.y, velocity.z),
+        attitude_wxyz: [qn.w, qn.x, qn.y, qn.z],
+    };
+    td.validate(touchdown)
+        .map_err(|e| format!("touchdown refused: {e}"))?;
+    Ok(Candidate {
+        touchdown: td,
+        stamp,
+        velocity,
+        attitude: qn,
+    })
+}
+
 /// True if `new` differs from `old` by more than a threshold (speed, direction, attitude).
 pub fn differs(old: &Touchdown, new: &Touchdown, th: &Thresholds) -> bool {
     let (a, b) = (old.velocity_mps, new.velocity_mps);

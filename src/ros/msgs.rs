@@ -550,3 +550,25 @@ pub struct MarkerArray {
     /// The markers, applied in order.
     pub markers: Vec<Marker>,
 }
+
+/// `lunar_dust_msgs/srv/Predict` request (`msg/srv/Predict.srv`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PredictRequest {
+    /// m/s, surface frame.
+    pub touchdown_velocity: Vector3,
+    /// The disc's attitude.
+    pub attitude: Quaternion,
+    /// Run the DEM even where the atlas answers.
+    pub use_dem: bool,
+}
+
+/// `lunar_dust_msgs/srv/Predict` response.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PredictResponse {
+    /// False: refused (see `message`).
+    pub accepted: bool,
+    /// Why refused, or a note.
+    pub message: String,
+    /// The answer.
+    pub prediction: DustPrediction,
+}

@@ -51,7 +51,7 @@ from cyclonedds.domain import DomainParticipant  # noqa: E402
 from cyclonedds.internal import InvalidSample  # noqa: E402
 from cyclonedds.idl import IdlStruct  # noqa: E402
 from cyclonedds.idl.annotations import final  # noqa: E402
-from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32  # noqa: E402
+from cyclonedds.idl.types import float32, float64, int32, sequence, uint8, uint32, uint64  # noqa: E402
 from cyclonedds.pub import DataWriter, Publisher  # noqa: E402
 from cyclonedds.sub import DataReader, Subscriber  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
@@ -381,6 +381,9 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
                    help="ROS name the velocity is published on")
     p.add_argument("--attitude-topic", default="/lander/attitude",
                    help="ROS name the attitude is published on")
+    p.add_argument("--service", default=None,
+                   help="call this ~/predict service (its full name) instead of publishing inputs")
+    p.add_argument("--requests", default="[]", help="the service requests, a JSON list")
     p.add_argument("--sim-time-s", type=float, default=None,
                    help="play a simulated clock on /clock from this time (s since the epoch)")
     p.add_argument("--dust-ns", default="",
@@ -440,8 +443,88 @@ def parse_args(argv: List[str]) -> argparse.Namespace:
     return p.parse_args(argv)
 
 
+# The ~/predict service (lunar_dust_msgs/srv/Predict) as an rmw_cyclonedds client calls it:
+# requests on rq/<name>Request, replies on rr/<name>Reply, each payload led by rmw_cyclonedds's
+# 16-byte request header (the client GUID's second half, the sequence number), which the server
+# echoes so the client can pair a reply with its request.
+@final
+@dataclasses.dataclass
+class Predict_Request_(IdlStruct, typename="lunar_dust_msgs::srv::dds_::Predict_Request_"):
+    client_guid_half: uint64 = 0
+    sequence_high: int32 = 0
+    sequence_low: uint32 = 0
+    touchdown_velocity: Vector3_ = field(default_factory=Vector3_)
+    attitude: Quaternion_ = field(default_factory=Quaternion_)
+    use_dem: bool = False
+
+
+@final
+@dataclasses.dataclass
+class Predict_Response_(IdlStruct, typename="lunar_dust_msgs::srv::dds_::Predict_Response_"):
+    client_guid_half: uint64 = 0
+    sequence_high: int32 = 0
+    sequence_low: uint32 = 0
+    accepted: bool = False
+    message: str = ""
+    prediction: DustPrediction_ = field(default_factory=DustPrediction_)
+
+
+def call_service(args: argparse.Namespace) -> int:
+    """Sends each request of --requests (a JSON list of {vx, vy, vz, qw, qx, qy, qz, use_dem})
+    to the service --service, in turn, and prints {"replies": [...]} (each with the sequence
+    number it answered and the wall time it took)."""
+    dp = DomainParticipant(args.domain)
+    pub, sub = Publisher(dp), Subscriber(dp)
+    qos = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
+              Policy.Durability.Volatile, Policy.History.KeepLast(10), XCDR1_ONLY)
+    rqos = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(milliseconds=100)),
+               Policy.Durability.Volatile, Policy.History.KeepLast(10), XCDR1_OR_2)
+    w = DataWriter(pub, Topic(dp, "rq" + args.service + "Request", Predict_Request_), qos=qos)
+    r = DataReader(sub, Topic(dp, "rr" + args.service + "Reply", Predict_Response_), qos=rqos)
+    deadline = time.monotonic() + args.match_timeout_s
+    while (w.get_publication_matched_status().current_count == 0
+           or r.get_subscription_matched_status().current_count == 0):
+        if time.monotonic() > deadline:
+            log("service not matched")
+            sys.stdout.write(json.dumps({"replies": [], "matched": False}) + "\n")
+            return 3
+        time.sleep(0.02)
+    replies = []
+    guid = 0x1122334455667788
+    for seq, q in enumerate(json.loads(args.requests), start=1):
+        req = Predict_Request_(
+            client_guid_half=guid, sequence_high=0, sequence_low=seq,
+            touchdown_velocity=Vector3_(q.get("vx", 0.0), q.get("vy", 0.0), q.get("vz", -2.0)),
+            attitude=Quaternion_(q.get("qx", 0.0), q.get("qy", 0.0), q.get("qz", 0.0), q.get("qw", 1.0)),
+            use_dem=bool(q.get("use_dem", False)),
+        )
+        t0 = time.time()
+        w.write(req)
+        end = time.monotonic() + args.wait_s
+        got = None
+        while got is None and time.monotonic() < end:
+            for s in r.take(N=16):
+                if isinstance(s, InvalidSample):
+                    continue
+                if s.client_guid_half == guid and s.sequence_low == seq:
+                    got = s
+            time.sleep(0.01)
+        if got is None:
+            log(f"no reply to request {seq}")
+            break
+        d = to_jsonable(got)
+        d["wall_s"] = time.time() - t0
+        replies.append(d)
+        log(f"reply {seq}: accepted={got.accepted} message={got.message!r}")
+    sys.stdout.write(json.dumps({"replies": replies, "matched": True}, allow_nan=False) + "\n")
+    sys.stdout.flush()
+    return 0
+
+
 def main(argv: List[str]) -> int:
     args = parse_args(argv)
+    if args.service:
+        return call_service(args)
     global SIM_T0_NS
     if args.sim_time_s is not None:
         SIM_T0_NS = int(args.sim_time_s * 1e9)
