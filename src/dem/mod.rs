@@ -20,8 +20,8 @@
 //! | [`grid`], [`neighbor`] | cell lists, Verlet lists, contact history |
 //! | [`forces`] | the force pass, its fixed-order sums, phase-1 scan, law in lanes, dispatch |
 //! | [`integrate`] | translation and rotation of one body or a run of spheres |
-//! | [`timestep`] | stable bound and default step; a world's estimate and choice of its step |
-//! | [`activity`] | sleeping and waking: thresholds and a world's sleep states |
+//! | [`timestep`] | stable bound and default step: the rules of a world's estimate (`world/time_step.rs`) |
+//! | [`activity`] | sleeping and waking: the thresholds (a world's sleep states: `world/activity.rs`) |
 //! | [`world`] | the world's type and building, step pipeline, body pass, re-ordering |
 //! | [`parallel`] | the thread team of a run, disjoint writes, fixed-order sums |
 //! | [`checkpoint`] | save / load with contact history |

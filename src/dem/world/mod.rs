@@ -26,11 +26,13 @@
 //! in [`super::activity`], the step bound and the choice of the step in [`super::timestep`].
 //! Saving and loading are in [`super::checkpoint`].
 
+mod activity;
 mod body_pass;
 mod build;
 mod reorder;
 mod state;
 mod step;
+mod time_step;
 
 use std::sync::Arc;
 use std::time::Duration;
