@@ -19,7 +19,7 @@ bin=${LUNAR_DUST:-target/release/lunar-dust}
 python3 -c 'import cyclonedds' 2>/dev/null || python3 -m pip install --quiet cyclonedds==11.0.1
 ip link set lo up
 domain=42
-"$bin" node --config "$config" --domain-id "$domain" 2>node_latency.log &
+"$bin" node --config "$config" --domain-id "$domain" 2>"${TMPDIR:-/tmp}/node_latency.log" &
 node=$!
 trap 'kill -INT "$node" 2>/dev/null || true' EXIT
 python3 bench/node_latency.py --domain "$domain" --seconds "$seconds" --rate-hz "$rate"
