@@ -37,3 +37,7 @@ diagnostics:
 # The ~/predict service's mapping onto DDS: `enhanced` for clients on rmw_fastrtps (ROS 2's
 # default RMW) or rmw_connextdds, `cyclone` for clients on rmw_cyclonedds.
 service_mapping: enhanced
+# The prediction atlas built from predictor_config (docs/atlas.md): each due input is answered
+# from it in milliseconds; the DEM then refines the latest touchdown when it is free.
+atlas: ../data/atlas/paper_disc.atlas
+refine_with_dem: true

@@ -569,3 +569,70 @@ fn the_dem_depends_on_azimuths_only_through_their_difference() {
         }
     }
 }
+
+/// The shipped atlas is the one `config/node.yaml` points at: built from
+/// `config/paper_disc.yaml` over the grid of `config/atlas_paper.yaml` by this version, and it
+/// answers inside its grid (and refuses outside, naming the axis). The check is a plan of the
+/// grid file in a scratch directory: its cases must be the atlas's, one for one.
+#[test]
+fn the_shipped_atlas_is_built_from_the_shipped_configuration_and_grid() {
+    let atlas = "data/atlas/paper_disc.atlas";
+    let node = lunar_dust::ros::config::NodeConfig::load(&root().join("config/node.yaml")).unwrap();
+    assert!(
+        node.atlas.as_ref().is_some_and(|a| a.ends_with(atlas)),
+        "config/node.yaml does not point at {atlas}"
+    );
+    let q = ok(&[
+        "atlas",
+        "query",
+        atlas,
+        "--speed-mps",
+        "2.2",
+        "--angle-deg",
+        "12",
+        "--json",
+    ]);
+    let a: serde_json::Value = serde_json::from_str(&q).unwrap();
+    assert_eq!(a["source"], "atlas");
+    assert!(a["cloud_top_at_peak_m"].as_f64().unwrap() > 0.0);
+    assert!(a["cloud_top_at_peak_m_stddev"].as_f64().unwrap() > 0.0);
+    refused(
+        &[
+            "atlas",
+            "query",
+            atlas,
+            "--speed-mps",
+            "3.4",
+            "--angle-deg",
+            "12",
+        ],
+        &["speed_mps", "3"],
+    );
+    // The atlas's header names the grid it was built over; a fresh plan of the shipped grid
+    // file must have the same cases (configuration hash, axes, realizations).
+    let dir = tmp("shipped-plan");
+    ok(&[
+        "atlas",
+        "plan",
+        "--config",
+        "config/paper_disc.yaml",
+        "--grid",
+        "config/atlas_paper.yaml",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let plan: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap();
+    let shipped = lunar_dust::atlas::Atlas::load(&root().join(atlas)).unwrap();
+    let header = serde_json::to_value(&shipped.header).unwrap();
+    for key in ["config_hash", "axes", "realizations", "program_version"] {
+        assert_eq!(
+            plan[key], header[key],
+            "{key}: the shipped atlas is stale, rebuild it (docs/atlas.md)"
+        );
+    }
+    assert!(
+        header["metadata"]["bed_bias"].is_string(),
+        "the bed's bias is noted"
+    );
+}
