@@ -9,11 +9,37 @@ mod interop;
 mod netns;
 
 use std::path::Path;
-use std::process::Command;
+use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 
 use lunar_dust::config::LandingConfig;
 use lunar_dust::predict::{Overrides, Predictor, Touchdown};
+
+/// Starts the node binary on the tiny test landing (`tests/data/node_tiny_node.yaml`) in
+/// `domain`, with the ROS arguments `ros` (none if empty).
+fn start_node(domain: u16, ros: &[&str]) -> Child {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lunar-dust"));
+    c.args(["node", "--config", "tests/data/node_tiny_node.yaml"])
+        .args(["--domain-id", &domain.to_string()]);
+    if !ros.is_empty() {
+        c.arg("--ros-args").args(ros);
+    }
+    c.env("RUST_LOG", "lunar_dust=info").spawn().expect("node")
+}
+
+/// SIGTERM, then a clean exit (status 0) within 10 s.
+fn stop_node(node: &mut Child) {
+    interop::kill(node.id(), 15);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(s) = node.try_wait().unwrap() {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "node did not stop on SIGTERM");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(status.success(), "node exit {status:?}");
+}
 
 #[test]
 fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
@@ -24,7 +50,6 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
         return;
     }
     let domain = netns::domain();
-    let node_cfg = "tests/data/node_tiny_node.yaml";
     let landing = LandingConfig::load(Path::new("tests/data/node_tiny.yaml")).unwrap();
     let direct = Predictor::new(landing, &mut |_| {})
         .unwrap()
@@ -38,17 +63,7 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
         )
         .unwrap();
 
-    let mut node = Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
-        .args([
-            "node",
-            "--config",
-            node_cfg,
-            "--domain-id",
-            &domain.to_string(),
-        ])
-        .env("RUST_LOG", "lunar_dust=info")
-        .spawn()
-        .expect("node");
+    let mut node = start_node(domain, &[]);
 
     // A NaN velocity first: refused on the status topic, with its kind and the reason, and
     // never on the latched prediction topic (nor a histogram).
@@ -183,16 +198,7 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
     );
 
     // SIGTERM: a clean exit.
-    interop::kill(node.id(), 15);
-    let deadline = Instant::now() + Duration::from_secs(10);
-    let status = loop {
-        if let Some(s) = node.try_wait().unwrap() {
-            break s;
-        }
-        assert!(Instant::now() < deadline, "node did not stop on SIGTERM");
-        std::thread::sleep(Duration::from_millis(50));
-    };
-    assert!(status.success(), "node exit {status:?}");
+    stop_node(&mut node);
 }
 
 /// Two nodes side by side for two landers, told apart by their ROS arguments only (rcl's
@@ -207,21 +213,7 @@ fn two_namespaced_nodes_answer_their_own_lander() {
         return;
     }
     let domain = netns::domain();
-    let start = |ros: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
-            .args([
-                "node",
-                "--config",
-                "tests/data/node_tiny_node.yaml",
-                "--domain-id",
-                &domain.to_string(),
-                "--ros-args",
-            ])
-            .args(ros)
-            .env("RUST_LOG", "lunar_dust=info")
-            .spawn()
-            .expect("node")
-    };
+    let start = |ros: &[&str]| start_node(domain, ros);
     let mut a = start(&[
         "-r",
         "__ns:=/lander_a",
@@ -284,16 +276,7 @@ fn two_namespaced_nodes_answer_their_own_lander() {
         }
     }
     for n in [&mut a, &mut b] {
-        interop::kill(n.id(), 15);
-        let deadline = Instant::now() + Duration::from_secs(10);
-        let status = loop {
-            if let Some(s) = n.try_wait().unwrap() {
-                break s;
-            }
-            assert!(Instant::now() < deadline, "node did not stop on SIGTERM");
-            std::thread::sleep(Duration::from_millis(50));
-        };
-        assert!(status.success(), "node exit {status:?}");
+        stop_node(n);
     }
 }
 
@@ -311,19 +294,12 @@ fn with_use_sim_time_the_node_judges_inputs_by_clock() {
     let domain = netns::domain();
     let t0_s = 1.0e9; // 2001-09-09
     let run = |ros: &[&str], wait_s: &str| {
-        let mut node = Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
-            .args(["node", "--config", "tests/data/node_tiny_node.yaml"])
-            .args(["--domain-id", &domain.to_string(), "--ros-args"])
-            .args(ros)
-            .env("RUST_LOG", "lunar_dust=info")
-            .spawn()
-            .expect("node");
+        let mut node = start_node(domain, ros);
         let report = interop::peer(
             domain,
             &["--sim-time-s", &t0_s.to_string(), "--wait-s", wait_s],
         );
-        interop::kill(node.id(), 15);
-        assert!(node.wait().unwrap().success());
+        stop_node(&mut node);
         report
     };
     let (sim, code) = run(&["-p", "use_sim_time:=true"], "60");
@@ -379,13 +355,10 @@ fn the_predict_service_answers_what_ifs_and_refuses_bad_ones() {
             &mut |_| {},
         )
         .unwrap();
-    let mut node = Command::new(env!("CARGO_BIN_EXE_lunar-dust"))
-        .args(["node", "--config", "tests/data/node_tiny_node.yaml"])
-        .args(["--domain-id", &domain.to_string(), "--ros-args"])
-        .args(["-r", "__ns:=/lander_a", "-p", "service_mapping:=cyclone"])
-        .env("RUST_LOG", "lunar_dust=info")
-        .spawn()
-        .expect("node");
+    let mut node = start_node(
+        domain,
+        &["-r", "__ns:=/lander_a", "-p", "service_mapping:=cyclone"],
+    );
     let requests = serde_json::json!([
         {"vx": 0.3, "vz": -1.8},
         {"vz": 1.0},
@@ -402,8 +375,7 @@ fn the_predict_service_answers_what_ifs_and_refuses_bad_ones() {
             "60",
         ],
     );
-    interop::kill(node.id(), 15);
-    assert!(node.wait().unwrap().success());
+    stop_node(&mut node);
     assert_eq!(code, 0, "{report}");
     let replies = report["replies"].as_array().unwrap();
     assert_eq!(replies.len(), 3, "{report}");
