@@ -15,6 +15,23 @@ use std::time::{Duration, Instant};
 use lunar_dust::config::LandingConfig;
 use lunar_dust::predict::{Overrides, Predictor, Touchdown};
 
+/// The predictor's own answer on the tiny test landing for a level touchdown at
+/// `(vx, 0, vz)` m/s: what the node must publish for it.
+fn direct_prediction(vx: f64, vz: f64) -> lunar_dust::predict::Prediction {
+    let landing = LandingConfig::load(Path::new("tests/data/node_tiny.yaml")).unwrap();
+    Predictor::new(landing, &mut |_| {})
+        .unwrap()
+        .predict(
+            &Touchdown {
+                velocity_mps: [vx, 0.0, vz].into(),
+                attitude_wxyz: common::LEVEL,
+            },
+            &Overrides::default(),
+            &mut |_| {},
+        )
+        .unwrap()
+}
+
 /// Starts the node binary on the tiny test landing (`tests/data/node_tiny_node.yaml`) in
 /// `domain`, with the ROS arguments `ros` (none if empty).
 fn start_node(domain: u16, ros: &[&str]) -> Child {
@@ -50,18 +67,7 @@ fn cyclone_dds_peer_drives_the_node_and_decodes_its_predictions() {
         return;
     }
     let domain = netns::domain();
-    let landing = LandingConfig::load(Path::new("tests/data/node_tiny.yaml")).unwrap();
-    let direct = Predictor::new(landing, &mut |_| {})
-        .unwrap()
-        .predict(
-            &Touchdown {
-                velocity_mps: [0.5, 0.0, -2.0].into(),
-                attitude_wxyz: common::LEVEL,
-            },
-            &Overrides::default(),
-            &mut |_| {},
-        )
-        .unwrap();
+    let direct = direct_prediction(0.5, -2.0);
 
     let mut node = start_node(domain, &[]);
 
@@ -343,18 +349,7 @@ fn the_predict_service_answers_what_ifs_and_refuses_bad_ones() {
         return;
     }
     let domain = netns::domain();
-    let landing = LandingConfig::load(Path::new("tests/data/node_tiny.yaml")).unwrap();
-    let direct = Predictor::new(landing, &mut |_| {})
-        .unwrap()
-        .predict(
-            &Touchdown {
-                velocity_mps: [0.3, 0.0, -1.8].into(),
-                attitude_wxyz: common::LEVEL,
-            },
-            &Overrides::default(),
-            &mut |_| {},
-        )
-        .unwrap();
+    let direct = direct_prediction(0.3, -1.8);
     let mut node = start_node(
         domain,
         &["-r", "__ns:=/lander_a", "-p", "service_mapping:=cyclone"],

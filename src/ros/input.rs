@@ -200,7 +200,7 @@ impl InputRules {
                 ),
             ));
         }
-        let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+        let n = norm(q);
         if (n - 1.0).abs() > self.limits.quaternion_norm_tolerance {
             return Err((
                 kinds::QUATERNION_NOT_UNIT,
@@ -291,14 +291,7 @@ impl InputRules {
             let h = alt.range as f64;
             v.z = -(v.z * v.z + 2.0 * self.gravity_mps2 * h).sqrt();
         }
-        let q = att.quaternion;
-        let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
-        let qn = Quaternion {
-            x: q.x / n,
-            y: q.y / n,
-            z: q.z / n,
-            w: q.w / n,
-        };
+        let qn = normalised(att.quaternion);
         let touchdown = Touchdown {
             velocity_mps: v,
             attitude_wxyz: [qn.w, qn.x, qn.y, qn.z],
@@ -323,6 +316,21 @@ impl InputRules {
     }
 }
 
+fn norm(q: Quaternion) -> f64 {
+    (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt()
+}
+
+/// `q / |q|`: the attitude as used (the input rules have checked `|q|` is near 1).
+fn normalised(q: Quaternion) -> Quaternion {
+    let n = norm(q);
+    Quaternion {
+        x: q.x / n,
+        y: q.y / n,
+        z: q.z / n,
+        w: q.w / n,
+    }
+}
+
 /// The touchdown of a what-if request (the `~/predict` service): the velocity as given, the
 /// attitude normalised (within `quaternion_norm_tolerance` of unit), checked against the
 /// predictor's limits as a topic input is. The error says what is wrong with which value.
@@ -341,19 +349,14 @@ pub fn what_if(
             velocity.x, velocity.y, velocity.z, q.x, q.y, q.z, q.w
         ));
     }
-    let n = (q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w).sqrt();
+    let n = norm(q);
     if (n - 1.0).abs() > limits.quaternion_norm_tolerance {
         return Err(format!(
             "attitude (x {}, y {}, z {}, w {}) has norm {n:.6}, not 1 within {}",
             q.x, q.y, q.z, q.w, limits.quaternion_norm_tolerance
         ));
     }
-    let qn = Quaternion {
-        x: q.x / n,
-        y: q.y / n,
-        z: q.z / n,
-        w: q.w / n,
-    };
+    let qn = normalised(q);
     let td = Touchdown {
         velocity_mps: Vec3::new(velocity.x, velocity.y, velocity.z),
         attitude_wxyz: [qn.w, qn.x, qn.y, qn.z],
