@@ -46,3 +46,11 @@ descent:
   # nozzle exit 1 m above them, 2.5 m (derived); the engine was shut down about 1 s later.
   cutoff_altitude_m: 2.5
   step_s: 0.1
+
+# How the ejecta are followed: numerics, not physics (docs/plume.md, "The wall jet and the
+# ejecta"). Parcels launch from this many bands of equal eroded mass per sector, each at this
+# many heights through the wall jet's boundary layer; the cloud is counted within the radius.
+ejecta:
+  launch_sites: 12
+  launch_heights: 8
+  capture_radius_m: 100

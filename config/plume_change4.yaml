@@ -38,3 +38,11 @@ descent:
   step_s: 0.1
   # The observed mean erosion depth, 0.7 cm, is between 1.12 m and 2 m from the centreline.
   depth_band_m: [1.12, 2.0]
+
+# How the ejecta are followed: numerics, not physics (docs/plume.md, "The wall jet and the
+# ejecta"). Parcels launch from this many bands of equal eroded mass per sector, each at this
+# many heights through the wall jet's boundary layer; the cloud is counted within the radius.
+ejecta:
+  launch_sites: 12
+  launch_heights: 8
+  capture_radius_m: 100

@@ -225,6 +225,21 @@ fn plume_answers_in_json_and_refuses_bad_inputs_by_name() {
     ] {
         assert!(v[key].is_number(), "{key}: {v}");
     }
+    for key in ["ejecta_angle_median_deg", "ejecta_angle_p90_deg"] {
+        let a = v[key].as_f64().unwrap_or(f64::NAN);
+        assert!(a > -5.0 && a < 45.0, "{key}: {a}");
+    }
+    // Diameter in micrometres to speed in m/s: every size class that leaves the gas, finer
+    // grains faster.
+    let speeds = v["ejecta_speed_by_diameter"].as_object().unwrap();
+    let mut by_size: Vec<(f64, f64)> = speeds
+        .iter()
+        .map(|(d, s)| (d.parse::<f64>().unwrap(), s.as_f64().unwrap()))
+        .collect();
+    by_size.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert!(by_size.len() >= 5, "{speeds:?}");
+    assert!(by_size.windows(2).all(|w| w[0].1 > w[1].1), "{by_size:?}");
+    assert!(v["ejecta_range_by_diameter_m"].is_object());
     // The surface carries the lunar weight of the lander (7300 kg at 1.62 m/s^2) within 1 %.
     let f = v["surface_force_n"].as_f64().unwrap();
     assert!((f / 11_826.0 - 1.0).abs() < 0.01, "{f}");
@@ -287,8 +302,26 @@ fn descend_writes_the_descent_s_erosion() {
     assert!(v["mean_depth_in_band_m"].as_f64().unwrap() > 0.0);
     let csv = std::fs::read_to_string(out.join("descent.csv")).unwrap();
     assert_eq!(csv.lines().count(), steps.len() + 1);
+    // The ejecta: sampled once a second from the onset down, each with its cloud.
+    let ejecta = v["ejecta_steps"].as_array().unwrap();
+    assert!(ejecta.len() >= 5, "{} samples", ejecta.len());
+    let csv = std::fs::read_to_string(out.join("ejecta.csv")).unwrap();
+    assert_eq!(csv.lines().count(), ejecta.len() + 1);
+    let hist: f64 = v["ejecta_angle_histogram"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["mass_kg"].as_f64().unwrap())
+        .sum();
+    assert!(hist > 0.0 && hist < total, "{hist} kg of {total} kg");
     #[cfg(feature = "plots")]
-    for png in ["erosion_rate.png", "depth.png"] {
+    for png in [
+        "erosion_rate.png",
+        "depth.png",
+        "angle_histogram.png",
+        "speed_by_size.png",
+        "cloud.png",
+    ] {
         assert_eq!(
             &std::fs::read(out.join(png)).unwrap()[..4],
             b"\x89PNG",

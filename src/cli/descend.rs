@@ -6,7 +6,10 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 
 use lunar_dust::plume::config::PlumeConfig;
-use lunar_dust::plume::descent::{ConstantSpeedDescent, DescentSample, erode_samples};
+use lunar_dust::plume::descent::{
+    ConstantSpeedDescent, DescentSample, descent_ejecta, ejecta_over, erode_samples,
+};
+use lunar_dust::plume::ejecta::ANGLE_HISTOGRAM_FROM_DEG;
 
 use super::write_file;
 
@@ -41,6 +44,15 @@ pub fn run(a: DescendArgs) -> Result<()> {
     })
     .with_context(|| format!("the descent of {source}"))?;
     bar.finish_and_clear();
+    let every_s = cfg.descent.as_ref().map_or(1.0, |d| d.ejecta_every_s);
+    let bar = super::progress::bar(0, "ejecta over the descent");
+    let ejecta = ejecta_over(&cfg, &samples, every_s, &mut |done, total| {
+        bar.set_length(total as u64);
+        bar.set_position(done as u64)
+    })
+    .with_context(|| format!("the ejecta of {source}"))?;
+    bar.finish_and_clear();
+    let whole = descent_ejecta(&ejecta);
     let wall_s = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create {}", a.out.display()))?;
@@ -66,6 +78,17 @@ pub fn run(a: DescendArgs) -> Result<()> {
         "mean_depth_in_band_m": band.map(|b| b.2),
         "depth_band_m": band.map(|b| [b.0, b.1]),
         "wall_time_s": wall_s,
+        "ejecta_angle_median_deg": whole.angle_median_deg,
+        "ejecta_angle_histogram": whole.angle_histogram_kg.iter().enumerate()
+            .map(|(k, m)| serde_json::json!({
+                "from_deg": ANGLE_HISTOGRAM_FROM_DEG + k as f64,
+                "mass_kg": m,
+            }))
+            .collect::<Vec<_>>(),
+        "ejecta_speed_by_diameter": whole.speed_by_diameter.iter()
+            .map(|(d, v)| (format!("{d:.3}"), *v))
+            .collect::<std::collections::BTreeMap<_, _>>(),
+        "ejecta_steps": ejecta,
         "steps": e.steps,
         "depth_by_radius": e.radius_m.iter().zip(&e.depth_m)
             .map(|(r, d)| serde_json::json!({"radius_m": r, "depth_m": d}))
@@ -88,6 +111,32 @@ pub fn run(a: DescendArgs) -> Result<()> {
         csv.push_str(&format!("{r},{d}\n"));
     }
     write_file(&a.out.join("depth.csv"), &csv)?;
+    let edges = &cfg.ejecta.height_bands_m;
+    let mut csv = String::from(
+        "time_s,altitude_m,erosion_rate_kg_per_s,escaped_fraction,angle_median_deg,angle_p90_deg",
+    );
+    for w in edges.windows(2) {
+        csv.push_str(&format!(",grains_{}_{}_m", w[0], w[1]));
+    }
+    csv.push('\n');
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    for s in &ejecta {
+        let x = &s.ejecta;
+        csv.push_str(&format!(
+            "{},{},{},{},{},{}",
+            s.time_s,
+            s.altitude_m,
+            x.mass_rate_kg_per_s,
+            x.escaped_fraction,
+            opt(x.angle_median_deg),
+            opt(x.angle_p90_deg)
+        ));
+        for g in &x.grains_per_height_band {
+            csv.push_str(&format!(",{g}"));
+        }
+        csv.push('\n');
+    }
+    write_file(&a.out.join("ejecta.csv"), &csv)?;
     #[cfg(feature = "plots")]
     {
         use lunar_dust::plot::{Series, lines};
@@ -128,6 +177,58 @@ pub fn run(a: DescendArgs) -> Result<()> {
                 .map(|(r, d)| (*r, 100.0 * d))
                 .collect(),
         )?;
+        figure(
+            "angle_histogram.png",
+            "ejecta launch angles over the descent",
+            "launch angle above the horizon, deg",
+            "mass leaving the gas, kg per degree",
+            whole
+                .angle_histogram_kg
+                .iter()
+                .enumerate()
+                .map(|(k, m)| (ANGLE_HISTOGRAM_FROM_DEG + k as f64 + 0.5, *m))
+                .collect(),
+        )?;
+        figure(
+            "speed_by_size.png",
+            "ejecta speed against grain size",
+            "log10 grain diameter, um",
+            "median launch speed, m/s",
+            whole
+                .speed_by_diameter
+                .iter()
+                .map(|(d, v)| (d.log10(), *v))
+                .collect(),
+        )?;
+        // The cloud: grains aloft per height band within the capture radius, one curve per
+        // band against the altitude of the nozzle.
+        let series: Vec<Series> = edges
+            .windows(2)
+            .enumerate()
+            .map(|(b, w)| Series {
+                label: format!("{}-{} m", w[0], w[1]),
+                points: ejecta
+                    .iter()
+                    .map(|s| {
+                        (
+                            s.altitude_m,
+                            s.ejecta.grains_per_height_band[b].max(1.0).log10(),
+                        )
+                    })
+                    .collect(),
+            })
+            .collect();
+        lines(
+            &a.out.join("cloud.png"),
+            &format!(
+                "{}: the cloud within {} m",
+                cfg.lander.name, cfg.ejecta.capture_radius_m
+            ),
+            "nozzle-exit altitude, m",
+            "log10 grains aloft",
+            &series,
+        )
+        .map_err(|e| anyhow::anyhow!("cloud.png: {e}"))?;
     }
     println!(
         "{} over {source}: {:.0} kg eroded from {:.1} m down to {:.2} m (nozzle exit); deepest {:.2} cm",
@@ -137,6 +238,9 @@ pub fn run(a: DescendArgs) -> Result<()> {
         last,
         100.0 * max_depth
     );
+    if let Some(angle) = whole.angle_median_deg {
+        println!("ejecta over the descent: median launch angle {angle:.2} deg");
+    }
     if let Some((lo, hi, d)) = band {
         println!(
             "mean eroded depth {:.2} cm between {lo} and {hi} m",

@@ -58,6 +58,29 @@ pub fn run(a: PlumeArgs) -> Result<()> {
         s.surface_force_n, s.stagnation_pressure_pa, s.peak_shear_stress_pa
     );
     println!("erosion {:.1} kg/s", s.erosion_rate_kg_per_s);
+    if let Some(e) = &s.ejecta {
+        let deg = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2}"));
+        println!(
+            "ejecta: {:.0} % of the mass leaves the gas; launch angle median {} deg, p90 {} deg; \
+             fastest {:.0} m/s (gas limit {:.0} m/s)",
+            100.0 * e.escaped_fraction,
+            deg(e.angle_median_deg),
+            deg(e.angle_p90_deg),
+            e.max_speed_mps,
+            e.limiting_speed_mps
+        );
+        println!("  diameter um   median speed m/s   median angle deg   median range m");
+        for c in &e.by_size {
+            let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |v| format!("{v:.p$}"));
+            println!(
+                "  {:>11.1}   {:>16}   {:>16}   {:>14}",
+                c.diameter_um,
+                f(c.median_speed_mps, 0),
+                f(c.median_angle_deg, 2),
+                f(c.median_range_m, 0)
+            );
+        }
+    }
     match s.onset_altitude_m {
         Some(h) => println!(
             "onset of erosion at this thrust: nozzle exit at {:.2} m ({:.2} m above the footpads)",

@@ -142,6 +142,9 @@ pub struct PlumeDescent {
     /// the nozzle, m (where an observation measured it).
     #[serde(default)]
     pub depth_band_m: Option<[f64; 2]>,
+    /// The ejecta are followed at powered steps at least this far apart, s.
+    #[serde(default = "one")]
+    pub ejecta_every_s: f64,
 }
 
 fn tenth() -> f64 {
@@ -166,6 +169,9 @@ pub struct PlumeConfig {
     /// The descent of `lunar-dust descend` (None: none configured).
     #[serde(default)]
     pub descent: Option<PlumeDescent>,
+    /// How the ejecta are followed.
+    #[serde(default)]
+    pub ejecta: super::ejecta::EjectaNumerics,
 }
 
 fn lunar_gravity() -> f64 {
@@ -275,6 +281,7 @@ impl PlumeConfig {
             pos("descent.descent_speed_mps", d.descent_speed_mps)?;
             pos("descent.cutoff_altitude_m", d.cutoff_altitude_m)?;
             pos("descent.step_s", d.step_s)?;
+            pos("descent.ejecta_every_s", d.ejecta_every_s)?;
             if d.cutoff_altitude_m >= d.start_altitude_m {
                 return Err(bad(
                     "descent.cutoff_altitude_m".into(),
@@ -292,6 +299,9 @@ impl PlumeConfig {
                 }
             }
         }
+        self.ejecta
+            .check()
+            .map_err(|(key, value, requirement)| bad(key, value, requirement))?;
         let n = &self.numerics;
         if n.radial_cells < 16 || n.sectors < 1 {
             return Err(bad(

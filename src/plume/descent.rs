@@ -6,7 +6,8 @@ use nalgebra::UnitQuaternion;
 use serde::Serialize;
 
 use super::config::PlumeConfig;
-use super::steady::{PlumeInput, SteadyError, SurfaceGrid, plume_of};
+use super::ejecta::{ANGLE_HISTOGRAM_BINS, EjectaSummary, weighted_quantile};
+use super::steady::{PlumeInput, SteadyError, SurfaceGrid, ejecta_of, plume_of, steady_grid};
 use crate::dem::Vec3;
 
 /// A vertical descent at constant speed and thrust, engine on from `start` to `cutoff`.
@@ -205,4 +206,133 @@ pub fn erode_samples(
         depth_m: depth,
         eroded_mass_kg: total,
     })
+}
+
+/// The ejecta at one sampled instant of a descent.
+#[derive(Debug, Clone, Serialize)]
+pub struct EjectaStep {
+    /// Time since the start, s.
+    pub time_s: f64,
+    /// Nozzle-exit altitude, m.
+    pub altitude_m: f64,
+    /// How long this sample stands for, s (the time to the next sample, or to the end).
+    pub weight_s: f64,
+    /// The ejecta of the steady state there (over the undisturbed surface).
+    pub ejecta: EjectaSummary,
+}
+
+/// The ejecta over a descent: the steady state's ejecta at powered samples at least `every_s`
+/// apart (and the last powered sample); `progress(done, total)` after each sample.
+pub fn ejecta_over(
+    cfg: &PlumeConfig,
+    samples: &[DescentSample],
+    every_s: f64,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Result<Vec<EjectaStep>, SteadyError> {
+    if !(every_s.is_finite() && every_s > 0.0) {
+        return Err(SteadyError::Input {
+            input: "every_s",
+            value: every_s,
+            requirement: "must be finite and > 0".into(),
+        });
+    }
+    let powered: Vec<&DescentSample> = samples.iter().filter(|s| s.thrust_n > 0.0).collect();
+    let mut chosen: Vec<&DescentSample> = Vec::new();
+    for (k, s) in powered.iter().enumerate() {
+        let due = chosen
+            .last()
+            .is_none_or(|c| s.time_s - c.time_s >= every_s * (1.0 - 1e-9));
+        if due || k + 1 == powered.len() {
+            chosen.push(s);
+        }
+    }
+    let mut out = Vec::new();
+    for (k, s) in chosen.iter().enumerate() {
+        let input = PlumeInput {
+            altitude_m: s.altitude_m,
+            thrust_n: s.thrust_n,
+            attitude: s.attitude,
+        };
+        let plume = plume_of(cfg, &input)?;
+        let grid = steady_grid(cfg, &plume, s.altitude_m);
+        let field = grid.field(cfg, &plume, None)?;
+        let end = chosen
+            .get(k + 1)
+            .map_or(s.time_s + s.duration_s, |n| n.time_s);
+        if let Some(e) = ejecta_of(cfg, &plume, &grid, &field)? {
+            out.push(EjectaStep {
+                time_s: s.time_s,
+                altitude_m: s.altitude_m,
+                weight_s: (end - s.time_s).max(0.0),
+                ejecta: e,
+            });
+        }
+        progress(k + 1, chosen.len());
+    }
+    Ok(out)
+}
+
+/// The ejecta of a whole descent, each sample weighted by the time it stands for.
+#[derive(Debug, Clone, Serialize)]
+pub struct DescentEjecta {
+    /// Mass launched per 1-degree launch-angle bin (from
+    /// [`super::ejecta::ANGLE_HISTOGRAM_FROM_DEG`]) that leaves the gas, kg.
+    pub angle_histogram_kg: Vec<f64>,
+    /// Mass-weighted median launch angle of what leaves the gas, degrees.
+    pub angle_median_deg: Option<f64>,
+    /// Per size class: diameter, micrometres, and the mass-weighted median launch speed,
+    /// m/s.
+    pub speed_by_diameter: Vec<(f64, f64)>,
+}
+
+/// The descent-wide statistics of `steps`.
+pub fn descent_ejecta(steps: &[EjectaStep]) -> DescentEjecta {
+    let mut hist = vec![0.0; ANGLE_HISTOGRAM_BINS];
+    for s in steps {
+        for (h, m) in hist.iter_mut().zip(&s.ejecta.angle_histogram_kg_per_s) {
+            *h += m * s.weight_s;
+        }
+    }
+    let angles = steps
+        .iter()
+        .filter_map(|s| {
+            s.ejecta.angle_median_deg.map(|a| {
+                (
+                    a,
+                    s.ejecta.mass_rate_kg_per_s * s.ejecta.escaped_fraction * s.weight_s,
+                )
+            })
+        })
+        .collect();
+    let mut sizes: Vec<f64> = steps
+        .iter()
+        .flat_map(|s| s.ejecta.by_size.iter().map(|c| c.diameter_um))
+        .collect();
+    sizes.sort_by(f64::total_cmp);
+    sizes.dedup();
+    let speed_by_diameter = sizes
+        .iter()
+        .filter_map(|&d| {
+            let pairs = steps
+                .iter()
+                .flat_map(|s| {
+                    s.ejecta
+                        .by_size
+                        .iter()
+                        .filter(move |c| c.diameter_um == d)
+                        .filter_map(move |c| {
+                            c.median_speed_mps.map(|v| {
+                                (v, c.mass_rate_kg_per_s * c.escaped_fraction * s.weight_s)
+                            })
+                        })
+                })
+                .collect();
+            weighted_quantile(pairs, 0.5).map(|v| (d, v))
+        })
+        .collect();
+    DescentEjecta {
+        angle_histogram_kg: hist,
+        angle_median_deg: weighted_quantile(angles, 0.5),
+        speed_by_diameter,
+    }
 }

@@ -599,6 +599,30 @@ impl SurfaceLoading {
     };
 }
 
+/// A gas field a grain can be carried through: the free plume ([`Plume`]), the plume with its
+/// wall jet near the surface ([`super::wall_jet::WallJet`]), or a uniform stream (tests).
+/// `Send + Sync` and allocation-free per query, so a DEM force pass can call it per grain.
+pub trait GasField: Send + Sync {
+    /// The gas at `point` (finite, `z >= 0`; vacuum where there is no gas).
+    fn gas(&self, point: &Vec3) -> GasState;
+}
+
+impl GasField for Plume {
+    fn gas(&self, point: &Vec3) -> GasState {
+        self.mixture_at(&Vec3::new(point.x, point.y, point.z.max(0.0)))
+    }
+}
+
+/// A uniform stream: the same gas everywhere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UniformGas(pub GasState);
+
+impl GasField for UniformGas {
+    fn gas(&self, _point: &Vec3) -> GasState {
+        self.0
+    }
+}
+
 /// The engines of a lander at one instant.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Plume {
@@ -646,8 +670,14 @@ impl Plume {
                 requirement: "must not be below the surface z = 0",
             });
         }
+        Ok(self.mixture_at(&point))
+    }
+
+    /// The free-plume gas at `point`, unchecked (`point` finite, `z >= 0`).
+    fn mixture_at(&self, point: &Vec3) -> GasState {
+        let point = *point;
         if let [one] = self.engines.as_slice() {
-            return Ok(one.gas_at(&point));
+            return one.gas_at(&point);
         }
         // Mixture: densities and mass fluxes add; total enthalpy, cp, R and mu are mass-weighted.
         let (mut rho, mut mass_flux, mut h0, mut cp, mut r_gas) =
@@ -665,7 +695,7 @@ impl Plume {
             r_gas += m * e.gas_constant;
         }
         if rho <= 0.0 {
-            return Ok(GasState::vacuum(&self.engines[0]));
+            return GasState::vacuum(&self.engines[0]);
         }
         let velocity = mass_flux / rho;
         let (h0, cp, r_gas) = (h0 / rho, cp / rho, r_gas / rho);
@@ -675,7 +705,7 @@ impl Plume {
             let m = e.gas_at(&point).density_kg_per_m3;
             mu += m * e.engine.viscosity.at(temperature);
         }
-        Ok(GasState {
+        GasState {
             density_kg_per_m3: rho,
             velocity_m_per_s: velocity,
             temperature_k: temperature,
@@ -683,7 +713,7 @@ impl Plume {
             gamma: cp / (cp - r_gas),
             gas_constant_j_per_kg_k: r_gas,
             viscosity_pa_s: mu / rho,
-        })
+        }
     }
 
     /// The surface loading at `(x, y, 0)`, all engines together: pressures and shear stresses

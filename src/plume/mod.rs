@@ -2,7 +2,9 @@
 //! puts on the surface ([`gas`]), the drag the gas exerts on a grain ([`drag`]), the soil it
 //! blows ([`soil`]: sizes, density against depth), Metzger's erosion law ([`erosion`]), the
 //! steady surface field and the onset of erosion ([`steady`]), the erosion over a descent
-//! ([`descent`]), and the configurations of real landers ([`config`]).
+//! ([`descent`]), the wall jet near the surface ([`wall_jet`]), the eroded mass as parcels of
+//! real dust sizes flown through the gas ([`ejecta`]), and the configurations of real landers
+//! ([`config`]).
 //!
 //! The field is quasi-steady and one-way coupled: it is an analytic function of the engines'
 //! state at an instant, the grains do not change it. The gas and the drag are plain `f64` and
@@ -30,13 +32,17 @@
 pub mod config;
 pub mod descent;
 pub mod drag;
+pub mod ejecta;
 pub mod erosion;
 pub mod gas;
 pub mod soil;
 pub mod steady;
+pub mod wall_jet;
 
 #[cfg(test)]
 mod drag_tests;
+#[cfg(test)]
+mod ejecta_tests;
 #[cfg(test)]
 mod gas_tests;
 #[cfg(test)]

@@ -106,6 +106,24 @@ fn the_configurations_parse_and_bad_keys_are_named() {
         e.contains("lander.engines[0].exit_mach") && e.contains("bad.yaml"),
         "{e}"
     );
+    for (from, to, key) in [
+        (
+            "launch_heights: 8",
+            "launch_heights: 0",
+            "ejecta.launch_heights",
+        ),
+        (
+            "capture_radius_m: 100",
+            "capture_radius_m: -1",
+            "ejecta.capture_radius_m",
+        ),
+    ] {
+        let bad = APOLLO_LM_YAML.replace(from, to);
+        let e = PlumeConfig::from_yaml(&bad, "bad.yaml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(key), "{e}");
+    }
     let e = PlumeConfig::from_yaml("gravity_mps2: 1.62\nlander: 3\n", "x.yaml")
         .unwrap_err()
         .to_string();

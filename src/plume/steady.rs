@@ -6,9 +6,13 @@ use std::f64::consts::PI;
 use nalgebra::UnitQuaternion;
 use serde::Serialize;
 
+use std::collections::BTreeMap;
+
 use super::config::PlumeConfig;
+use super::ejecta::{self, EjectaSummary, SizeSummary};
 use super::erosion::erosion_at;
 use super::gas::Plume;
+use super::wall_jet::WallJet;
 use crate::dem::Vec3;
 
 /// Why a steady state cannot be computed; the message names the input.
@@ -128,6 +132,19 @@ pub struct SteadyState {
     /// if not asked for, or if it does not erode even at 0.1 m (erosion falls with altitude:
     /// [`onset_altitude_m`]).
     pub onset_altitude_m: Option<f64>,
+    /// Mass-weighted median launch angle of the ejecta that leave the gas, degrees above the
+    /// horizon (None: nothing erodes, or nothing leaves the gas).
+    pub ejecta_angle_median_deg: Option<f64>,
+    /// Its 90th percentile, degrees.
+    pub ejecta_angle_p90_deg: Option<f64>,
+    /// Grain diameter (micrometres, the size class's geometric mean) to the mass-weighted median
+    /// launch speed of what leaves the gas, m/s.
+    pub ejecta_speed_by_diameter: BTreeMap<String, f64>,
+    /// Grain diameter (micrometres) to the mass-weighted median range, where the grains land
+    /// measured from the point under the nozzle (flat Moon), m.
+    pub ejecta_range_by_diameter_m: BTreeMap<String, f64>,
+    /// The ejecta in full (None: nothing erodes).
+    pub ejecta: Option<EjectaSummary>,
     /// The surface against radius (azimuthal means).
     pub surface: Vec<SurfaceRow>,
     /// Wall time of the computation, s.
@@ -284,7 +301,7 @@ pub fn plume_of(cfg: &PlumeConfig, input: &PlumeInput) -> Result<Plume, SteadyEr
 }
 
 /// The grid of the steady state at `input`: about the stagnation point, scaled by the altitude.
-fn steady_grid(cfg: &PlumeConfig, plume: &Plume, altitude_m: f64) -> SurfaceGrid {
+pub fn steady_grid(cfg: &PlumeConfig, plume: &Plume, altitude_m: f64) -> SurfaceGrid {
     let n = &cfg.numerics;
     let mut centre = Vec3::zeros();
     let mut w = 0.0;
@@ -351,6 +368,7 @@ pub fn steady_state(
     let plume = plume_of(cfg, input)?;
     let grid = steady_grid(cfg, &plume, input.altitude_m);
     let field = grid.field(cfg, &plume, None)?;
+    let ejecta = ejecta_of(cfg, &plume, &grid, &field)?;
     let onset = if with_onset {
         onset_altitude_m(cfg, input)?
     } else {
@@ -377,9 +395,44 @@ pub fn steady_state(
         peak_shear_stress_pa: field.shear_stress_pa.iter().copied().fold(0.0, f64::max),
         erosion_rate_kg_per_s: field.erosion_rate_kg_per_s(),
         onset_altitude_m: onset,
+        ejecta_angle_median_deg: ejecta.as_ref().and_then(|e| e.angle_median_deg),
+        ejecta_angle_p90_deg: ejecta.as_ref().and_then(|e| e.angle_p90_deg),
+        ejecta_speed_by_diameter: by_diameter(ejecta.as_ref(), |s| s.median_speed_mps),
+        ejecta_range_by_diameter_m: by_diameter(ejecta.as_ref(), |s| s.median_range_m),
+        ejecta,
         surface,
         wall_time_s: t0.elapsed().as_secs_f64(),
     })
+}
+
+/// The ejecta of `field` (None if nothing erodes): the parcels of every eroding cell flown
+/// through the plume's wall jet.
+pub fn ejecta_of(
+    cfg: &PlumeConfig,
+    plume: &Plume,
+    grid: &SurfaceGrid,
+    field: &SurfaceField,
+) -> Result<Option<EjectaSummary>, SteadyError> {
+    if !field.erodes() {
+        return Ok(None);
+    }
+    let jet = WallJet::new(plume, grid)?;
+    let parcels = ejecta::parcels(cfg, grid, field, &jet);
+    Ok(Some(ejecta::fly(cfg, &jet, &parcels)?.summary(cfg)))
+}
+
+/// A per-size statistic keyed by the diameter in micrometres (3 significant digits).
+fn by_diameter(
+    e: Option<&EjectaSummary>,
+    value: impl Fn(&SizeSummary) -> Option<f64>,
+) -> BTreeMap<String, f64> {
+    e.map(|e| {
+        e.by_size
+            .iter()
+            .filter_map(|s| value(s).map(|v| (format!("{:.3}", s.diameter_um), v)))
+            .collect()
+    })
+    .unwrap_or_default()
 }
 
 /// The [`crate::plume::soil::Soil::energy_flux_scale`] at which `thrust_n` (vertical) first
