@@ -278,10 +278,11 @@ pub struct DescentEjecta {
     /// Mass launched per 1-degree launch-angle bin (from
     /// [`super::ejecta::ANGLE_HISTOGRAM_FROM_DEG`]) that leaves the gas, kg.
     pub angle_histogram_kg: Vec<f64>,
-    /// Mass-weighted median launch angle of what leaves the gas, degrees.
+    /// The median of the samples' median launch angles, each weighted by the mass it sends
+    /// out of the gas over the time it stands for, degrees.
     pub angle_median_deg: Option<f64>,
-    /// Per size class: diameter, micrometres, and the mass-weighted median launch speed,
-    /// m/s.
+    /// Per size class: diameter, micrometres, and the median of the samples' median launch
+    /// speeds, weighted the same way, m/s.
     pub speed_by_diameter: Vec<(f64, f64)>,
 }
 
