@@ -8,6 +8,11 @@ the wall clock when it is sent. It reads /dust/prediction; an answer's header st
 the newest input it used, so its latency is its arrival time minus that stamp: input to
 publication plus one DDS hop each way, an upper bound of the node's own latency.
 
+With --thrust-n F it also publishes the altitude (descending from --altitude-from-m to
+--altitude-to-m and back over --sweep-s) and the engine's thrust F in the body frame, and
+times the answers on /dust/plume the same way (the plume's steady state, its ejecta and its
+onset altitude for that thrust and altitude).
+
 Run it through bench/node_latency.sh, which starts the node and this peer in a loopback-only
 network namespace. Prints one JSON object: the percentiles of the atlas answers' latency (ms),
 counts of inputs and answers by source.
@@ -46,6 +51,9 @@ def main():
     ap.add_argument("--speed-to", type=float, default=2.8)
     ap.add_argument("--sweep-s", type=float, default=10.0, help="period of the speed sweep, s")
     ap.add_argument("--warmup-s", type=float, default=3.0, help="discovery time before timing")
+    ap.add_argument("--thrust-n", type=float, default=None, help="also publish this thrust, N")
+    ap.add_argument("--altitude-from-m", type=float, default=12.0)
+    ap.add_argument("--altitude-to-m", type=float, default=1.0)
     a = ap.parse_args()
 
     dp = DomainParticipant(a.domain)
@@ -54,6 +62,14 @@ def main():
     w_att = DataWriter(pub, Topic(dp, peer.TOPIC_ATTITUDE, peer.QuaternionStamped_), qos=peer.input_qos())
     r_pred = DataReader(sub, Topic(dp, peer.TOPIC_PREDICTION, peer.DustPrediction_),
                         qos=peer.output_reader_qos("volatile"))
+    plume = a.thrust_n is not None
+    if plume:
+        w_alt = DataWriter(pub, Topic(dp, peer.TOPIC_ALTITUDE, peer.Range_), qos=peer.input_qos())
+        w_thrust = DataWriter(pub, Topic(dp, peer.TOPIC_THRUST, peer.WrenchStamped_),
+                              qos=peer.input_qos())
+        r_plume = DataReader(sub, Topic(dp, peer.TOPIC_PLUME, peer.PlumePrediction_),
+                             qos=peer.output_reader_qos("volatile"))
+    plume_latencies, plume_states = [], {}
     latencies, by_source, statuses = [], {}, {}
     stop = threading.Event()
     t_start = [None]
@@ -74,8 +90,24 @@ def main():
                 if stop.is_set():
                     break
 
+    def read_plume():
+        while not stop.is_set():
+            for s in r_plume.take_iter(timeout=duration(milliseconds=200)):
+                now = time.time()
+                if isinstance(s, peer.InvalidSample):
+                    continue
+                plume_states[s.state] = plume_states.get(s.state, 0) + 1
+                stamp = s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec
+                if t_start[0] is not None and stamp >= t_start[0]:
+                    plume_latencies.append(1e3 * (now - stamp))
+                if stop.is_set():
+                    break
+
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
+    if plume:
+        plume_reader = threading.Thread(target=read_plume, daemon=True)
+        plume_reader.start()
     period = 1.0 / a.rate_hz
     sent = 0
     t0 = time.time()
@@ -94,6 +126,12 @@ def main():
         w_att.write(peer.QuaternionStamped_(header=hdr, quaternion=peer.Quaternion_(0.0, 0.0, 0.0, 1.0)))
         w_vel.write(peer.TwistStamped_(header=hdr, twist=peer.Twist_(
             linear=peer.Vector3_(0.0, 0.0, -speed), angular=peer.Vector3_(0.0, 0.0, 0.0))))
+        if plume:
+            h = a.altitude_from_m + (a.altitude_to_m - a.altitude_from_m) * tri
+            w_alt.write(peer.Range_(header=hdr, range=h))
+            w_thrust.write(peer.WrenchStamped_(
+                header=peer.Header_(stamp=st, frame_id="base_link"),
+                wrench=peer.Wrench_(force=peer.Vector3_(0.0, 0.0, a.thrust_n))))
         if t_start[0] is not None:
             sent += 1
         next_t += period
@@ -117,8 +155,17 @@ def main():
             "max": max(latencies) if latencies else None,
         },
     }
+    if plume:
+        out["plume_answers_timed"] = len(plume_latencies)
+        out["plume_answers_by_state"] = {str(k): v for k, v in plume_states.items()}
+        out["plume_latency_ms"] = {
+            "p50": percentile(plume_latencies, 50),
+            "p90": percentile(plume_latencies, 90),
+            "p99": percentile(plume_latencies, 99),
+            "max": max(plume_latencies) if plume_latencies else None,
+        }
     print(json.dumps(out))
-    return 0 if latencies else 3
+    return 0 if latencies and (plume_latencies or not plume) else 3
 
 
 if __name__ == "__main__":

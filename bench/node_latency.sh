@@ -3,8 +3,10 @@
 # (bench/node_latency.py) at a steady input rate, both inside a fresh loopback-only network
 # namespace (root and util-linux's unshare needed; Cyclone DDS's Python binding from PyPI).
 #
-#   bench/node_latency.sh NODE_CONFIG [SECONDS] [RATE_HZ]
+#   bench/node_latency.sh NODE_CONFIG [SECONDS] [RATE_HZ] [PEER_ARGS...]
 #
+# PEER_ARGS go to the peer: `--thrust-n 2000` also drives and times the plume path (a
+# configuration with plume_config, e.g. bench/node_latency_plume.yaml).
 # Prints the peer's JSON line (latency percentiles in ms). LUNAR_DUST names the binary
 # (default target/release/lunar-dust).
 set -euo pipefail
@@ -22,7 +24,7 @@ domain=42
 "$bin" node --config "$config" --domain-id "$domain" 2>"${TMPDIR:-/tmp}/node_latency.log" &
 node=$!
 trap 'kill -INT "$node" 2>/dev/null || true' EXIT
-python3 bench/node_latency.py --domain "$domain" --seconds "$seconds" --rate-hz "$rate"
+python3 bench/node_latency.py --domain "$domain" --seconds "$seconds" --rate-hz "$rate" "${@:4}"
 kill -INT "$node"
 wait "$node" || true
 trap - EXIT

@@ -22,6 +22,8 @@ topics:
   status: dust/status               # lunar_dust_msgs/msg/PredictorStatus (refusals, runs, failures)
   diagnostics: /diagnostics         # diagnostic_msgs/msg/DiagnosticArray
   markers: dust/markers             # visualization_msgs/msg/MarkerArray (RViz, Foxglove 3-D)
+  thrust: lander/thrust             # geometry_msgs/msg/WrenchStamped (body frame; plume path)
+  plume: dust/plume                 # lunar_dust_msgs/msg/PlumePrediction (plume path)
 thresholds:                         # re-predict when the input changed by more than these
   speed_mps: 0.1
   angle_deg: 2.0
@@ -41,3 +43,15 @@ service_mapping: enhanced
 # from it in milliseconds; the DEM then refines the latest touchdown when it is free.
 atlas: ../data/atlas/paper_disc.atlas
 refine_with_dem: true
+# The plume path (docs/plume.md): each thrust message (the engine's force on the lander,
+# force.z along the body's up axis, in plume_thrust_frame_id) is answered, at most
+# plume_rate_hz times a second, with the plume's steady state at the newest altitude and
+# attitude: erosion rate, eroded mass so far, onset altitude, ejecta angles and speeds, the
+# cloud. The default has no plume path; this file gives it the Chang'e-4-like lander of the
+# sample descents. The node flies fewer ejecta parcels than `lunar-dust plume` (launch sites
+# and heights) so that it answers in tens of milliseconds.
+plume_config: plume_change4.yaml
+plume_rate_hz: 1.0
+plume_thrust_frame_id: base_link
+plume_launch_sites: 4
+plume_launch_heights: 4

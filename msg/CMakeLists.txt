@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/HeightHistogram.msg"
   "msg/DustPrediction.msg"
   "msg/PredictorStatus.msg"
+  "msg/PlumePrediction.msg"
   "srv/Predict.srv"
   "action/PredictTouchdown.action"
   DEPENDENCIES std_msgs geometry_msgs action_msgs

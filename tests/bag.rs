@@ -20,7 +20,7 @@ use lunar_dust::ros::config::{NodeConfig, Topics};
 use lunar_dust::ros::definitions as defs;
 use lunar_dust::ros::msgs::{
     DustPrediction, Header, PredictorStatus, Quaternion, QuaternionStamped, Time, Twist,
-    TwistStamped, Vector3,
+    TwistStamped, Vector3, WrenchStamped,
 };
 use serde_json::Value;
 
@@ -140,6 +140,7 @@ fn sample_bags_are_what_synth_descent_writes_and_third_party_readers_decode_them
         defs::DUST_PREDICTION,
         defs::HEIGHT_HISTOGRAM,
         defs::PREDICTOR_STATUS,
+        defs::PLUME_PREDICTION,
         defs::DIAGNOSTIC_ARRAY,
         defs::MARKER_ARRAY,
         defs::TF_MESSAGE,
@@ -149,6 +150,7 @@ fn sample_bags_are_what_synth_descent_writes_and_third_party_readers_decode_them
         defs::DUST_PREDICTION,
         defs::HEIGHT_HISTOGRAM,
         defs::PREDICTOR_STATUS,
+        defs::PLUME_PREDICTION,
         defs::DIAGNOSTIC_ARRAY,
         defs::MARKER_ARRAY,
         defs::TF_MESSAGE,
@@ -1061,5 +1063,128 @@ fn a_recorded_descent_drives_the_plume_s_erosion() {
         e.contains("no /lander/thrust (geometry_msgs/msg/WrenchStamped)")
             && e.contains("/lander/altitude (sensor_msgs/msg/Range"),
         "{e}"
+    );
+}
+
+/// The replay's plume path over a sample bag: with a plume configuration the node's rules
+/// answer the recorded thrust once a second during the powered descent, each answer the plume's
+/// steady state (computed here directly) at that instant's thrust and altitude; after the cut
+/// the engine is off. A bad thrust in the bag is refused, naming it, and the answers go on.
+#[test]
+fn the_replay_answers_a_recorded_thrust_from_the_plume() {
+    use lunar_dust::bag::thrust::{ThrustTopics, descent_samples};
+    use lunar_dust::plume::config::PlumeConfig;
+    use lunar_dust::plume::steady::{PlumeInput, steady_state};
+    use lunar_dust::ros::msgs::PlumePrediction;
+    let cfg = NodeConfig::load(Path::new("tests/data/node_tiny_descent.yaml")).unwrap();
+    let predictor = Predictor::new(
+        LandingConfig::load(&cfg.predictor_config).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap();
+    let bag_path = Path::new("bags/descent-vertical-2mps.mcap");
+    let out = tmp("plume-replay.mcap");
+    let r = ReplayPlan::open(bag_path, &cfg, &[])
+        .unwrap()
+        .run(&out, &predictor, &mut |_| {})
+        .unwrap();
+    let mut plume = PlumeConfig::load(cfg.plume_config.as_ref().unwrap()).unwrap();
+    plume.ejecta.launch_sites = cfg.plume_launch_sites as usize;
+    plume.ejecta.launch_heights = cfg.plume_launch_heights as usize;
+    let samples = descent_samples(
+        &Bag::open(bag_path).unwrap(),
+        &plume,
+        &ThrustTopics::default(),
+    )
+    .unwrap();
+    let powered: Vec<_> = r
+        .plumes
+        .iter()
+        .filter(|p| p.message.state != PlumePrediction::ENGINE_OFF)
+        .collect();
+    // The approach burns for 6 s: an answer at 0, 1, ..., 6 s.
+    assert_eq!(powered.len(), 7, "{:?}", r.plumes.len());
+    for w in powered.windows(2) {
+        let gap = w[1].bag_time_s - w[0].bag_time_s;
+        assert!((gap - 1.0).abs() < 1e-6, "answers {gap} s apart");
+    }
+    for p in &powered {
+        let s = samples
+            .iter()
+            .find(|s| (s.time_s - p.bag_time_s).abs() < 1e-9)
+            .expect("an answer at a thrust's instant");
+        let direct = steady_state(
+            &plume,
+            &PlumeInput {
+                altitude_m: s.altitude_m,
+                thrust_n: s.thrust_n,
+                attitude: s.attitude,
+            },
+            true,
+        )
+        .unwrap();
+        let m = &p.message;
+        assert_eq!(m.thrust_n, s.thrust_n);
+        assert!((m.nozzle_altitude_m - s.altitude_m).abs() < 1e-12);
+        assert_eq!(m.erosion_rate_kg_per_s, direct.erosion_rate_kg_per_s);
+        assert_eq!(
+            Some(m.ejecta_angle_median_deg),
+            direct.ejecta_angle_median_deg
+        );
+        assert_eq!(Some(m.onset_altitude_m), direct.onset_altitude_m);
+    }
+    // The output bag carries the answers on the plume topic, with their schema.
+    let written = Bag::open(&out).unwrap();
+    let (_, t) = written.topic("/dust/plume").expect("the plume topic");
+    assert_eq!(t.ty, defs::PLUME_PREDICTION);
+    assert_eq!(t.count, r.plumes.len());
+
+    // A bag whose thrust goes bad mid-descent: refused by name, the next good one answered.
+    let bad = tmp("plume-bad-thrust.mcap");
+    {
+        let src = Bag::open(bag_path).unwrap();
+        let mut w = BagWriter::create(&bad).unwrap();
+        let ids: Vec<_> = src
+            .topics
+            .iter()
+            .map(|t| {
+                w.add_topic_with_schema(&t.name, &t.ty, &t.schema_text, OfferedQos::DEFAULT, None)
+                    .unwrap()
+            })
+            .collect();
+        let (thrust_topic, _) = src.topic("/lander/thrust").unwrap();
+        let mut n = 0;
+        for m in &src.messages {
+            let mut data = m.data.clone();
+            if m.topic == thrust_topic {
+                n += 1;
+                if n == 30 {
+                    let mut f: WrenchStamped = cdr::decode(&m.data).unwrap();
+                    f.wrench.force.z = f64::NAN;
+                    data = cdr::encode(&f).unwrap();
+                }
+            }
+            w.write(ids[m.topic], m.log_time_ns, m.publish_time_ns, &data)
+                .unwrap();
+        }
+        w.finish().unwrap();
+    }
+    let r2 = ReplayPlan::open(&bad, &cfg, &[])
+        .unwrap()
+        .run(&tmp("plume-bad-out.mcap"), &predictor, &mut |_| {})
+        .unwrap();
+    let refusal = r2
+        .statuses
+        .iter()
+        .find(|s| s.message.kind == "not_finite")
+        .expect("the NaN thrust refused");
+    assert!(
+        refusal.message.message.contains("thrust"),
+        "{}",
+        refusal.message.message
+    );
+    assert!(
+        r2.plumes.iter().any(|p| p.bag_time_s > refusal.bag_time_s),
+        "answers after the refusal"
     );
 }

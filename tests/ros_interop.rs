@@ -1033,6 +1033,14 @@ fn replay_predictions(bag: &Path, config: &str, dir: &Path) -> Vec<serde_json::V
         .unwrap_or_default()
 }
 
+/// The messages on `topic` of a bag, as Foxglove's reader decodes them.
+fn replay_topic(bag: &Path, topic: &str) -> Vec<serde_json::Value> {
+    interop::read_bag(bag, false)["topics"][topic]["messages"]
+        .as_array()
+        .map(|a| a.iter().map(|m| m["value"].clone()).collect())
+        .unwrap_or_default()
+}
+
 /// Starts `tests/interop/play_bag.py` playing `bag` to `domain`, its clock going on `tail_s`
 /// after the last message (so that a prediction due by then starts, as in the replay).
 fn start_player(domain: u16, bag: &str, tail_s: f64) -> Child {
@@ -1107,13 +1115,27 @@ fn a_bag_played_with_its_clock_gets_the_replay_s_predictions() {
         "the replay predicts the descent: {}",
         expected.len()
     );
+    let expected_plumes = replay_topic(&dir.join("replay.mcap"), "/dust/plume");
 
     let domain = netns::domain();
     let mut node = start_node_with(config, domain, &["-p", "use_sim_time:=true"]);
     let report = player_report(start_player(domain, bag, 2.0));
     stop_node(&mut node);
-    assert_eq!(report["played"], 399);
+    assert_eq!(
+        report["played"],
+        399 + 133,
+        "velocity, attitude, altitude and thrust"
+    );
     assert_same_predictions(report["predictions"].as_array().unwrap(), &expected);
+    // The plume path: the node's answers to the thrust are the replay's, field for field.
+    let plumes = report["plumes"].as_array().unwrap();
+    assert_eq!(plumes.len(), expected_plumes.len());
+    assert!(plumes.len() >= 7, "{} plume answers", plumes.len());
+    for (i, (g, e)) in plumes.iter().zip(&expected_plumes).enumerate() {
+        if let Some(d) = first_difference(g, e, &format!("plume answer {i}"), &[]) {
+            panic!("{d}");
+        }
+    }
     assert!(
         !report["statuses"]
             .as_array()
@@ -1196,4 +1218,118 @@ fn a_parameter_set_mid_run_is_recorded_and_replayed() {
     );
     let replayed = replay_predictions(&rec, config, &dir);
     assert_same_predictions(got, &replayed);
+    // The plume path is recorded too (the thrust in, the answers out), and the replay of the
+    // recording answers as the node did.
+    assert_eq!(
+        recorded["topics"]["/lander/thrust"]["messages"]
+            .as_array()
+            .unwrap()
+            .len(),
+        133
+    );
+    let node_plumes = replay_topic(&rec, "/dust/plume");
+    assert!(
+        node_plumes.len() >= 7,
+        "{} plume answers",
+        node_plumes.len()
+    );
+    let replayed_plumes = replay_topic(&dir.join("replay.mcap"), "/dust/plume");
+    assert_eq!(node_plumes.len(), replayed_plumes.len());
+    for (i, (g, e)) in node_plumes.iter().zip(&replayed_plumes).enumerate() {
+        if let Some(d) = first_difference(g, e, &format!("plume answer {i}"), &[]) {
+            panic!("{d}");
+        }
+    }
+}
+
+/// Bad thrusts through DDS: a sample bag whose thrust goes NaN, negative and above the lander's
+/// maximum at three instants is played to the node (simulated time). Each is refused on
+/// `/dust/status`, naming the thrust, and the node goes on answering: its plume answers and
+/// refusals are, field for field, those `lunar-dust replay` writes for that bag.
+#[test]
+fn bad_thrusts_are_refused_and_the_node_keeps_answering() {
+    use lunar_dust::bag::{cdr, read::Bag, write::BagWriter, write::OfferedQos};
+    use lunar_dust::ros::msgs::WrenchStamped;
+    if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
+        interop::ensure_cyclonedds();
+    }
+    if !netns::enter("bad_thrusts_are_refused_and_the_node_keeps_answering") {
+        return;
+    }
+    let config = "tests/data/node_tiny_descent.yaml";
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bad-thrust-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bag = dir.join("bad-thrust.mcap");
+    {
+        let src = Bag::open(Path::new("bags/descent-vertical-2mps.mcap")).unwrap();
+        let mut w = BagWriter::create(&bag).unwrap();
+        let ids: Vec<_> = src
+            .topics
+            .iter()
+            .map(|t| {
+                w.add_topic_with_schema(&t.name, &t.ty, &t.schema_text, OfferedQos::DEFAULT, None)
+                    .unwrap()
+            })
+            .collect();
+        let (thrust, _) = src.topic("/lander/thrust").unwrap();
+        let mut n = 0;
+        for m in &src.messages {
+            let mut data = m.data.clone();
+            if m.topic == thrust {
+                n += 1;
+                let bad = match n {
+                    25 => Some(f64::NAN),
+                    45 => Some(-100.0),
+                    65 => Some(9000.0),
+                    _ => None,
+                };
+                if let Some(fz) = bad {
+                    let mut f: WrenchStamped = cdr::decode(&m.data).unwrap();
+                    f.wrench.force.z = fz;
+                    data = cdr::encode(&f).unwrap();
+                }
+            }
+            w.write(ids[m.topic], m.log_time_ns, m.publish_time_ns, &data)
+                .unwrap();
+        }
+        w.finish().unwrap();
+    }
+    replay_predictions(&bag, config, &dir);
+    let replayed = dir.join("replay.mcap");
+    let expected_plumes = replay_topic(&replayed, "/dust/plume");
+    let expected_statuses = replay_topic(&replayed, "/dust/status");
+    let kinds: Vec<&str> = expected_statuses
+        .iter()
+        .filter_map(|s| s["kind"].as_str())
+        .collect();
+    assert_eq!(
+        kinds,
+        ["not_finite", "thrust_negative", "thrust_above_limit"]
+    );
+
+    let domain = netns::domain();
+    let mut node = start_node_with(config, domain, &["-p", "use_sim_time:=true"]);
+    let report = player_report(start_player(domain, bag.to_str().unwrap(), 2.0));
+    stop_node(&mut node);
+    let statuses = report["statuses"].as_array().unwrap();
+    assert_eq!(statuses.len(), expected_statuses.len(), "{statuses:?}");
+    for (i, (g, e)) in statuses.iter().zip(&expected_statuses).enumerate() {
+        assert!(
+            g["message"].as_str().unwrap().contains("thrust"),
+            "{}",
+            g["message"]
+        );
+        if let Some(d) = first_difference(g, e, &format!("status {i}"), &[]) {
+            panic!("{d}");
+        }
+    }
+    let plumes = report["plumes"].as_array().unwrap();
+    assert!(plumes.len() >= 7, "{} plume answers", plumes.len());
+    assert_eq!(plumes.len(), expected_plumes.len());
+    for (i, (g, e)) in plumes.iter().zip(&expected_plumes).enumerate() {
+        if let Some(d) = first_difference(g, e, &format!("plume answer {i}"), &[]) {
+            panic!("{d}");
+        }
+    }
 }

@@ -121,7 +121,12 @@ impl Decoder<'_> {
 }
 
 /// The messages of `lunar_dust_msgs`.
-const OURS: [&str; 3] = ["DustPrediction", "HeightHistogram", "PredictorStatus"];
+const OURS: [&str; 4] = [
+    "DustPrediction",
+    "HeightHistogram",
+    "PredictorStatus",
+    "PlumePrediction",
+];
 
 fn definitions() -> HashMap<String, Vec<Field>> {
     let mut defs = HashMap::new();
@@ -238,6 +243,37 @@ fn lunar_dust_messages_match_their_msg_files() {
             },
         },
         "lunar_dust_msgs/PredictorStatus",
+    );
+    round_trip(
+        &PlumePrediction {
+            header: header(),
+            state: PlumePrediction::ERODING,
+            nozzle_altitude_m: 5.5,
+            thrust_n: 2016.0,
+            attitude: Quaternion {
+                x: 0.01,
+                y: 0.0,
+                z: 0.0,
+                w: 0.99995,
+            },
+            surface_force_n: 2017.0,
+            stagnation_pressure_pa: 310.0,
+            peak_shear_stress_pa: 2.5,
+            erosion_rate_kg_per_s: 666.6,
+            eroded_mass_kg: 1438.0,
+            onset_altitude_m: 16.5,
+            ejecta_escaped_fraction: 0.3,
+            ejecta_angle_median_deg: 2.4,
+            ejecta_angle_p90_deg: 9.1,
+            ejecta_max_speed_mps: 1050.0,
+            diameters_um: vec![1.4, 3.2],
+            ejecta_speed_mps: vec![700.0, 570.0],
+            ejecta_range_m: vec![30000.0, 11000.0],
+            capture_radius_m: 100.0,
+            height_band_edges_m: vec![0.0, 0.1, 0.2],
+            grains_per_height_band: vec![1e14, 2e13],
+        },
+        "lunar_dust_msgs/PlumePrediction",
     );
 }
 

@@ -23,8 +23,10 @@ use crate::ros::gate::{
 };
 use crate::ros::input::Candidate;
 use crate::ros::msgs::{
-    DustPrediction, ParameterEvent, PredictorStatus, QuaternionStamped, TwistStamped,
+    DustPrediction, ParameterEvent, PlumePrediction, PredictorStatus, QuaternionStamped,
+    TwistStamped, WrenchStamped,
 };
+use crate::ros::plume::{PlumeEvent, PlumeSolver, PlumeTrack, load_plume_path, plume_failure};
 
 /// `/old=/new`: the bag's `/old` is read as the node's `/new`.
 pub fn parse_remap(s: &str) -> Result<(String, String), String> {
@@ -46,6 +48,8 @@ enum Role {
     Velocity,
     Attitude,
     Altitude,
+    /// The engine's thrust (the plume path's).
+    Thrust,
     /// `/parameter_events`: the node's parameter changes, applied at their times.
     Parameters,
 }
@@ -86,6 +90,15 @@ pub struct StatusRow {
     pub message: PredictorStatus,
 }
 
+/// One answer the replay published on the plume topic.
+#[derive(Clone, Debug)]
+pub struct PlumeRow {
+    /// When, s after the bag's first message.
+    pub bag_time_s: f64,
+    /// The message as published.
+    pub message: PlumePrediction,
+}
+
 /// What a replay did.
 #[derive(Clone, Debug)]
 pub struct ReplayReport {
@@ -101,6 +114,8 @@ pub struct ReplayReport {
     pub rows: Vec<ReplayRow>,
     /// Status-topic messages, in order.
     pub statuses: Vec<StatusRow>,
+    /// Plume-topic messages, in order (empty without a plume path).
+    pub plumes: Vec<PlumeRow>,
     /// Inputs refused by the node's rules (published or not).
     pub rejected_inputs: u64,
     /// Where a damaged bag stopped being readable.
@@ -133,6 +148,8 @@ struct Writes<'a> {
     t0_s: f64,
     rows: &'a mut Vec<ReplayRow>,
     statuses: &'a mut Vec<StatusRow>,
+    plume_id: Option<TopicId>,
+    plumes: &'a mut Vec<PlumeRow>,
 }
 
 impl Writes<'_> {
@@ -158,6 +175,33 @@ impl Writes<'_> {
                 Ok(())
             }
             Err(status) => self.status(status, t_s),
+        }
+    }
+
+    /// Writes what the plume path gave for the instant at `t_s`: its answer (computed now, in
+    /// the order due, as the node's plume thread does), its refusal, or a failure.
+    fn plume(
+        &mut self,
+        event: Option<PlumeEvent>,
+        solver: &mut PlumeSolver,
+        t_s: f64,
+    ) -> Result<(), BagError> {
+        match event {
+            Some(PlumeEvent::Due(job)) => match solver.answer(&job) {
+                Ok(msg) => {
+                    if let Some(id) = self.plume_id {
+                        self.out.write_msg(id, ns_from_s(t_s), &msg)?;
+                    }
+                    self.plumes.push(PlumeRow {
+                        bag_time_s: t_s - self.t0_s,
+                        message: msg,
+                    });
+                    Ok(())
+                }
+                Err(e) => self.status(plume_failure(&job, &e, self.frame_id), t_s),
+            },
+            Some(PlumeEvent::Refused(r)) => self.status(rejection_message(&r, self.frame_id), t_s),
+            None => Ok(()),
         }
     }
 
@@ -319,7 +363,15 @@ impl ReplayPlan {
             ),
         ];
         let parameter_events = crate::ros::parameters::PARAMETER_EVENTS.to_string();
-        let wanted = wanted.into_iter().chain([(
+        let thrust = cfg.plume_config.as_ref().map(|_| {
+            (
+                Role::Thrust,
+                &cfg.topics.thrust,
+                defs::WRENCH_STAMPED,
+                false,
+            )
+        });
+        let wanted = wanted.into_iter().chain(thrust).chain([(
             Role::Parameters,
             &parameter_events,
             defs::PARAMETER_EVENT,
@@ -398,6 +450,10 @@ impl ReplayPlan {
         let wall = Instant::now();
         let cfg = &self.cfg;
         let mut gate = Gate::new(cfg, predictor.config());
+        let mut plume = load_plume_path(cfg).map_err(BagError::Other)?;
+        if let Some((track, _)) = &plume {
+            gate = gate.with_thrust(track.thrust_rules(cfg));
+        }
         let mut out = BagWriter::create(output)?;
         // Inputs keep their schema text; outputs get ours.
         let mut out_ids: Vec<Option<TopicId>> = vec![None; self.bag.topics.len()];
@@ -441,6 +497,14 @@ impl ReplayPlan {
             defs::TF_MESSAGE,
             OfferedQos::LATCHED,
         )?;
+        let plume_id = match &plume {
+            Some(_) => Some(out.add_topic(
+                &cfg.topics.plume,
+                defs::PLUME_PREDICTION,
+                OfferedQos::LATCHED,
+            )?),
+            None => None,
+        };
 
         let mut inputs: Vec<InputTopic> = Vec::new();
         let mut input_of = vec![usize::MAX; self.bag.topics.len()];
@@ -466,6 +530,7 @@ impl ReplayPlan {
         let t_end_ns = input_times.next_back().unwrap_or(t0_ns);
         let mut rows = Vec::new();
         let mut statuses = Vec::new();
+        let mut plumes = Vec::new();
 
         let atlas = match &cfg.atlas {
             Some(path) => Some(
@@ -492,6 +557,8 @@ impl ReplayPlan {
             t0_s: s_from_ns(t0_ns),
             rows: &mut rows,
             statuses: &mut statuses,
+            plume_id,
+            plumes: &mut plumes,
         };
         let mut run_due = |gate: &mut Gate,
                            until_s: f64,
@@ -575,8 +642,8 @@ impl ReplayPlan {
         for (k, &(m, role)) in used.iter().enumerate() {
             let now_s = s_from_ns(m.log_time_ns);
             if instant_ns != Some(m.log_time_ns) {
-                if let (Some(t), Some(r)) = (instant_ns, gate.settle()) {
-                    writes.status(rejection_message(&r, &cfg.frame_id), s_from_ns(t))?;
+                if let Some(t) = instant_ns {
+                    settle(&mut gate, &mut plume, &mut writes, s_from_ns(t))?;
                 }
                 instant_ns = Some(m.log_time_ns);
                 run_due(
@@ -625,6 +692,9 @@ impl ReplayPlan {
                         let (next, _) =
                             crate::ros::parameters::apply(&live, &changes).map_err(|r| r.0)?;
                         gate.reconfigure(&next);
+                        if let Some((track, _)) = plume.as_mut() {
+                            track.reconfigure(&next);
+                        }
                         live = next;
                         Ok(())
                     });
@@ -639,6 +709,7 @@ impl ReplayPlan {
                 Role::Velocity => cdr::decode::<TwistStamped>(&m.data).map(Input::Velocity),
                 Role::Attitude => cdr::decode::<QuaternionStamped>(&m.data).map(Input::Attitude),
                 Role::Altitude => super::decode_range(&m.data).map(Input::Altitude),
+                Role::Thrust => cdr::decode::<WrenchStamped>(&m.data).map(Input::Thrust),
                 Role::Parameters => unreachable!("taken above"),
             };
             match decoded {
@@ -657,8 +728,8 @@ impl ReplayPlan {
                 progress(ReplayProgress::Messages { done: k + 1, total });
             }
         }
-        if let (Some(t), Some(r)) = (instant_ns, gate.settle()) {
-            writes.status(rejection_message(&r, &cfg.frame_id), s_from_ns(t))?;
+        if let Some(t) = instant_ns {
+            settle(&mut gate, &mut plume, &mut writes, s_from_ns(t))?;
         }
         // What was still pending when the bag ended starts when the node would have run it.
         run_due(
@@ -685,12 +756,31 @@ impl ReplayPlan {
             skipped_topics,
             rows,
             statuses,
+            plumes,
             rejected_inputs: gate.rejected(),
             damage: self.bag.damage.clone(),
             bag_duration_s: s_from_ns(t_end_ns.saturating_sub(t0_ns)),
             wall_s: wall.elapsed().as_secs_f64(),
         })
     }
+}
+
+/// Judges the instant at `t_s` (as the node does when the next one begins): the touchdown's
+/// refusal, then the plume's answer to its thrust.
+fn settle(
+    gate: &mut Gate,
+    plume: &mut Option<(PlumeTrack, PlumeSolver)>,
+    writes: &mut Writes,
+    t_s: f64,
+) -> Result<(), BagError> {
+    if let Some(r) = gate.settle() {
+        writes.status(rejection_message(&r, writes.frame_id), t_s)?;
+    }
+    if let Some((track, solver)) = plume.as_mut() {
+        let event = track.settle(gate);
+        writes.plume(event, solver, t_s)?;
+    }
+    Ok(())
 }
 
 /// The topic carries `ty` in CDR (checked against its schema's fields when it has one).
@@ -771,10 +861,28 @@ impl ReplayReport {
                 })
             })
             .collect();
+        let plumes: Vec<_> = self
+            .plumes
+            .iter()
+            .map(|r| {
+                let m = &r.message;
+                let finite = |v: f64| v.is_finite().then_some(v);
+                serde_json::json!({
+                    "bag_time_s": r.bag_time_s,
+                    "state": m.state,
+                    "nozzle_altitude_m": m.nozzle_altitude_m,
+                    "thrust_n": m.thrust_n,
+                    "erosion_rate_kg_per_s": m.erosion_rate_kg_per_s,
+                    "eroded_mass_kg": m.eroded_mass_kg,
+                    "ejecta_angle_median_deg": finite(m.ejecta_angle_median_deg),
+                })
+            })
+            .collect();
         serde_json::json!({
             "input": self.input,
             "output": self.output,
             "predictions": self.predictions().count(),
+            "plumes": plumes,
             "statuses": statuses,
             "rejected_inputs": self.rejected_inputs,
             "damage": self.damage,

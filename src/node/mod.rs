@@ -40,10 +40,11 @@ use crate::ros::gate::{
 use crate::ros::input::Candidate;
 use crate::ros::markers::cloud_markers;
 use crate::ros::msgs::{
-    Clock, DiagnosticArray, DustPrediction, Header, HeightHistogram, MarkerArray, PredictRequest,
-    PredictResponse, PredictorStatus, Quaternion, QuaternionStamped, Range, TfMessage, Time,
-    TwistStamped,
+    Clock, DiagnosticArray, DustPrediction, Header, HeightHistogram, MarkerArray, PlumePrediction,
+    PredictRequest, PredictResponse, PredictorStatus, Quaternion, QuaternionStamped, Range,
+    TfMessage, Time, TwistStamped, WrenchStamped,
 };
+use crate::ros::plume::{PlumeEvent, PlumeJob, load_plume_path, plume_failure};
 
 pub use crate::ros::NODE_NAME;
 
@@ -88,34 +89,43 @@ struct Recording {
     markers: TopicId,
     tf_static: TopicId,
     parameters: TopicId,
+    /// The plume path's thrust in and answers out (None: no plume path).
+    plume: Option<(TopicId, TopicId)>,
 }
 
 impl Recording {
-    fn start(path: &Path, t: &crate::ros::config::Topics, tf_static: &str) -> Result<Self> {
-        let (rec, ids) = Recorder::start(
-            path,
-            &[
-                (&t.velocity, defs::TWIST_STAMPED, OfferedQos::DEFAULT),
-                (&t.attitude, defs::QUATERNION_STAMPED, OfferedQos::DEFAULT),
-                (&t.altitude, defs::RANGE, OfferedQos::DEFAULT),
-                (&t.prediction, defs::DUST_PREDICTION, OfferedQos::LATCHED),
-                (
-                    &t.height_histogram,
-                    defs::HEIGHT_HISTOGRAM,
-                    OfferedQos::LATCHED,
-                ),
-                (&t.status, defs::PREDICTOR_STATUS, OfferedQos::DEFAULT),
-                (&t.diagnostics, defs::DIAGNOSTIC_ARRAY, OfferedQos::DEFAULT),
-                (&t.markers, defs::MARKER_ARRAY, OfferedQos::LATCHED),
-                (tf_static, defs::TF_MESSAGE, OfferedQos::LATCHED),
-                (
-                    crate::ros::parameters::PARAMETER_EVENTS,
-                    defs::PARAMETER_EVENT,
-                    OfferedQos::DEFAULT,
-                ),
-            ],
-        )
-        .with_context(|| format!("recording to {}", path.display()))?;
+    fn start(
+        path: &Path,
+        t: &crate::ros::config::Topics,
+        tf_static: &str,
+        with_plume: bool,
+    ) -> Result<Self> {
+        let mut topics: Vec<(&str, &str, OfferedQos)> = vec![
+            (&t.velocity, defs::TWIST_STAMPED, OfferedQos::DEFAULT),
+            (&t.attitude, defs::QUATERNION_STAMPED, OfferedQos::DEFAULT),
+            (&t.altitude, defs::RANGE, OfferedQos::DEFAULT),
+            (&t.prediction, defs::DUST_PREDICTION, OfferedQos::LATCHED),
+            (
+                &t.height_histogram,
+                defs::HEIGHT_HISTOGRAM,
+                OfferedQos::LATCHED,
+            ),
+            (&t.status, defs::PREDICTOR_STATUS, OfferedQos::DEFAULT),
+            (&t.diagnostics, defs::DIAGNOSTIC_ARRAY, OfferedQos::DEFAULT),
+            (&t.markers, defs::MARKER_ARRAY, OfferedQos::LATCHED),
+            (tf_static, defs::TF_MESSAGE, OfferedQos::LATCHED),
+            (
+                crate::ros::parameters::PARAMETER_EVENTS,
+                defs::PARAMETER_EVENT,
+                OfferedQos::DEFAULT,
+            ),
+        ];
+        if with_plume {
+            topics.push((&t.thrust, defs::WRENCH_STAMPED, OfferedQos::DEFAULT));
+            topics.push((&t.plume, defs::PLUME_PREDICTION, OfferedQos::LATCHED));
+        }
+        let (rec, ids) = Recorder::start(path, &topics)
+            .with_context(|| format!("recording to {}", path.display()))?;
         Ok(Recording {
             rec,
             velocity: ids[0],
@@ -128,6 +138,7 @@ impl Recording {
             markers: ids[7],
             tf_static: ids[8],
             parameters: ids[9],
+            plume: with_plume.then(|| (ids[10], ids[11])),
         })
     }
 
@@ -136,6 +147,11 @@ impl Recording {
             Input::Velocity(v) => self.rec.record(self.velocity, t_ns, v),
             Input::Attitude(a) => self.rec.record(self.attitude, t_ns, a),
             Input::Altitude(r) => self.rec.record(self.altitude, t_ns, r),
+            Input::Thrust(w) => {
+                if let Some((thrust, _)) = self.plume {
+                    self.rec.record(thrust, t_ns, w)
+                }
+            }
         }
     }
 }
@@ -146,6 +162,7 @@ fn input_topic(m: &Input) -> (InputTopic, Time) {
         Input::Velocity(v) => (InputTopic::Velocity, v.header.stamp),
         Input::Attitude(a) => (InputTopic::Attitude, a.header.stamp),
         Input::Altitude(r) => (InputTopic::Altitude, r.header.stamp),
+        Input::Thrust(w) => (InputTopic::Thrust, w.header.stamp),
     }
 }
 
@@ -267,8 +284,9 @@ pub async fn run_with(
     let range = cfg.resolved_discovery()?;
     tracing::info!("{namespace}/{node_name}: domain {domain}, discovery {range:?}");
     let tf_static_name = ros.resolve(crate::ros::tf::TF_STATIC, NODE_NAME)?;
+    let plume_path = load_plume_path(&cfg).map_err(anyhow::Error::msg)?;
     let recording = record
-        .map(|p| Recording::start(p, &cfg.topics, &tf_static_name))
+        .map(|p| Recording::start(p, &cfg.topics, &tf_static_name, plume_path.is_some()))
         .transpose()?;
     let context = Context::from_domain_participant(participant(domain, range)?)
         .context("creating the ROS 2 context")?;
@@ -335,6 +353,18 @@ pub async fn run_with(
     let diag_pub = node.create_publisher::<DiagnosticArray>(&diag_topic, Some(dq.clone()))?;
     let marker_topic = topic(&node, &t.markers, "visualization_msgs", "MarkerArray", &lq)?;
     let marker_pub = node.create_publisher::<MarkerArray>(&marker_topic, Some(lq.clone()))?;
+    // The plume path: thrust in, the plume's steady state out.
+    let (thrust_sub, plume_pub) = match &plume_path {
+        Some(_) => {
+            let thrust = topic(&node, &t.thrust, "geometry_msgs", "WrenchStamped", &iq)?;
+            let out = topic(&node, &t.plume, "lunar_dust_msgs", "PlumePrediction", &lq)?;
+            (
+                Some(node.create_subscription::<WrenchStamped>(&thrust, Some(iq.clone()))?),
+                Some(node.create_publisher::<PlumePrediction>(&out, Some(lq.clone()))?),
+            )
+        }
+        None => (None, None),
+    };
     let tf_topic = topic(&node, &tf_static_name, "tf2_msgs", "TFMessage", &lq)?;
     let tf_pub = node.create_publisher::<TfMessage>(&tf_topic, Some(lq.clone()))?;
     let disc_diameter_m = landing.lander.disc_diameter_m;
@@ -399,6 +429,9 @@ pub async fn run_with(
     let (in_tx, mut in_rx) = mpsc::unbounded_channel::<Input>();
     forward(vel_sub, "velocity", Input::Velocity, in_tx.clone());
     forward(att_sub, "attitude", Input::Attitude, in_tx.clone());
+    if let Some(sub) = thrust_sub {
+        forward(sub, "thrust", Input::Thrust, in_tx.clone());
+    }
     forward(alt_sub, "altitude", Input::Altitude, in_tx);
     let (clock_tx, mut clock_rx) = mpsc::unbounded_channel::<u64>();
     if let Some(sim) = &sim_ns {
@@ -426,6 +459,35 @@ pub async fn run_with(
     }
 
     let mut gate = Gate::new(&cfg, &landing);
+    // The plume path: its decisions here, its answers on a thread of its own in the order due
+    // (tens of milliseconds each), so the inputs' loop and the atlas answers do not wait.
+    let (plume_job_tx, plume_job_rx) = std::sync::mpsc::channel::<(PlumeJob, Instant)>();
+    let (plume_done_tx, mut plume_done_rx) = mpsc::unbounded_channel();
+    let mut plume = None;
+    let mut plume_thread = None;
+    if let Some((track, mut solver)) = plume_path {
+        gate = gate.with_thrust(track.thrust_rules(&cfg));
+        tracing::info!(
+            "{node_name}: plume path for {} on {}",
+            track.config().lander.name,
+            cfg.topics.thrust
+        );
+        plume = Some(track);
+        plume_thread = Some(
+            std::thread::Builder::new()
+                .name("plume-answers".into())
+                .spawn(move || {
+                    for (job, due) in plume_job_rx {
+                        let answer = solver.answer(&job);
+                        let ms = 1e3 * due.elapsed().as_secs_f64();
+                        if plume_done_tx.send((job, answer, ms)).is_err() {
+                            break;
+                        }
+                    }
+                })
+                .context("starting the plume thread")?,
+        );
+    }
     let announced = param_services.announce(&live, now_ns());
     if let Some(r) = &recording {
         r.rec.record(r.parameters, now_ns(), &announced);
@@ -489,6 +551,33 @@ pub async fn run_with(
             tracing::warn!("publishing a status: {e:?}");
         }
     };
+    // Publishes (and records) a plume answer.
+    let publish_plume = |msg: PlumePrediction| {
+        if let (Some(r), Some((_, id))) = (&recording, recording.as_ref().and_then(|r| r.plume)) {
+            r.rec.record(id, now_ns(), &msg);
+        }
+        if let Some(p) = &plume_pub {
+            if let Err(e) = p.publish(msg) {
+                tracing::warn!("publishing a plume answer: {e:?}");
+            }
+        }
+    };
+    // Publishes a plume answer computed on the plume thread, or its failure.
+    let publish_plume_answer =
+        |job: PlumeJob, answer: Result<PlumePrediction, String>, ms: f64| match answer {
+            Ok(msg) => {
+                tracing::info!(
+                    "plume: {:.1} kg/s at {:.2} m, answered {ms:.1} ms after its thrust was judged",
+                    msg.erosion_rate_kg_per_s,
+                    msg.nozzle_altitude_m,
+                );
+                publish_plume(msg);
+            }
+            Err(e) => {
+                tracing::error!("plume answer failed: {e}");
+                publish_status(plume_failure(&job, &e, &cfg.frame_id));
+            }
+        };
     // A failure of the node itself (no bed, no atlas): stamped now, no touchdown concerned.
     let node_failure = |kind: &str, message: &str| PredictorStatus {
         header: Header {
@@ -526,11 +615,24 @@ pub async fn run_with(
         };
     }
     // Judges the inputs of the last instant (`Gate::settle`), publishing a refusal.
+    // Then answers its thrust from the plume, if it brought one.
     macro_rules! settle {
         () => {
             if let Some(r) = gate.settle() {
                 tracing::warn!("input rejected ({}): {}", r.kind, r.message);
                 publish_status(rejection_message(&r, &cfg.frame_id));
+            }
+            if let Some(p) = plume.as_mut() {
+                match p.settle(&mut gate) {
+                    Some(PlumeEvent::Due(job)) => {
+                        let _ = plume_job_tx.send((job, Instant::now()));
+                    }
+                    Some(PlumeEvent::Refused(r)) => {
+                        tracing::warn!("input rejected ({}): {}", r.kind, r.message);
+                        publish_status(rejection_message(&r, &cfg.frame_id));
+                    }
+                    None => {}
+                }
             }
         };
     }
@@ -657,6 +759,9 @@ pub async fn run_with(
                         }
                     }
                     gate.reconfigure(&next);
+                    if let Some(p) = plume.as_mut() {
+                        p.reconfigure(&next);
+                    }
                     diag.reconfigure(&next);
                     live = next;
                 }
@@ -768,6 +873,9 @@ pub async fn run_with(
             _ = tokio::time::sleep(due_in.unwrap_or(Duration::ZERO)), if due_in.is_some() => {
                 start_due!(now_ns());
             }
+            Some((job, answer, ms)) = plume_done_rx.recv() => {
+                publish_plume_answer(job, answer, ms);
+            }
             _ = diag_tick.tick() => {
                 let now = s_from_ns(now_ns());
                 let msg = DiagnosticArray {
@@ -783,8 +891,16 @@ pub async fn run_with(
             }
         }
     }
-    // The last instant's inputs are judged, as the replay judges them at the bag's end.
+    // The last instant's inputs are judged, as the replay judges them at the bag's end, and
+    // the plume answers due by then are published before the recording ends.
     settle!();
+    drop(plume_job_tx);
+    if let Some(t) = plume_thread {
+        let _ = tokio::task::spawn_blocking(move || t.join()).await;
+        while let Ok((job, answer, ms)) = plume_done_rx.try_recv() {
+            publish_plume_answer(job, answer, ms);
+        }
+    }
     tracing::info!("{node_name}: shutting down");
     // A goal's DEM run stops at its step; a topic's run is left to end (a few seconds' wait).
     goals.cancel_all();

@@ -63,6 +63,11 @@ pub struct Topics {
     pub diagnostics: String,
     /// `visualization_msgs/msg/MarkerArray` out: the cloud for RViz and Foxglove's 3-D view.
     pub markers: String,
+    /// `geometry_msgs/msg/WrenchStamped` in (the plume path's): the engine's thrust on the
+    /// lander, body frame.
+    pub thrust: String,
+    /// `lunar_dust_msgs/msg/PlumePrediction` out (latched): the plume's steady state.
+    pub plume: String,
 }
 
 /// The engine's thrust (`geometry_msgs/msg/WrenchStamped`, body frame) in the synthetic
@@ -80,6 +85,8 @@ impl Default for Topics {
             status: "dust/status".into(),
             diagnostics: "/diagnostics".into(),
             markers: "dust/markers".into(),
+            thrust: THRUST_TOPIC.into(),
+            plume: "dust/plume".into(),
         }
     }
 }
@@ -182,6 +189,19 @@ pub struct NodeConfig {
     /// With an atlas: also run the DEM for the latest touchdown whenever the DEM is free, and
     /// publish its answer when it is done (if no newer touchdown has superseded it).
     pub refine_with_dem: bool,
+    /// The plume configuration (relative to this file: the lander's engines and soil) of the
+    /// plume path: each thrust is answered with the plume's steady state. None: no plume path
+    /// (thrust messages are ignored).
+    pub plume_config: Option<PathBuf>,
+    /// Plume answers per second at most, Hz.
+    pub plume_rate_hz: f64,
+    /// The body frame thrust messages must be in.
+    pub plume_thrust_frame_id: String,
+    /// The node's parcels: launch sites per sector (overrides the plume configuration's
+    /// `ejecta.launch_sites`; fewer parcels answer faster).
+    pub plume_launch_sites: u32,
+    /// The node's parcels: launch heights per site (overrides `ejecta.launch_heights`).
+    pub plume_launch_heights: u32,
 }
 
 impl Default for NodeConfig {
@@ -200,6 +220,11 @@ impl Default for NodeConfig {
             atlas: None,
             service_mapping: ServiceMapping::Enhanced,
             refine_with_dem: true,
+            plume_config: None,
+            plume_rate_hz: 1.0,
+            plume_thrust_frame_id: "base_link".into(),
+            plume_launch_sites: 4,
+            plume_launch_heights: 4,
         }
     }
 }
@@ -232,6 +257,11 @@ impl NodeConfig {
                 cfg.atlas = Some(base.join(a));
             }
         }
+        if let Some(p) = &cfg.plume_config {
+            if p.is_relative() {
+                cfg.plume_config = Some(base.join(p));
+            }
+        }
         Ok(cfg)
     }
 
@@ -251,6 +281,7 @@ impl NodeConfig {
                 self.input.quaternion_norm_tolerance,
             ),
             ("diagnostics.stale_after_s", self.diagnostics.stale_after_s),
+            ("plume_rate_hz", self.plume_rate_hz),
         ] {
             if let Some(super::parameters::Spec {
                 kind: super::parameters::Kind::Double { from, to },
@@ -263,6 +294,15 @@ impl NodeConfig {
             }
         }
         check_frame("frame_id", &self.frame_id)?;
+        check_frame("plume_thrust_frame_id", &self.plume_thrust_frame_id)?;
+        for (key, n) in [
+            ("plume_launch_sites", self.plume_launch_sites),
+            ("plume_launch_heights", self.plume_launch_heights),
+        ] {
+            if !(1..=64).contains(&n) {
+                return Err(invalid(key, n, "must be in [1, 64]"));
+            }
+        }
         for (i, f) in self.input.accepted_frames.iter().enumerate() {
             check_frame(&format!("input.accepted_frames[{i}]"), f)?;
         }
@@ -285,6 +325,8 @@ impl NodeConfig {
             ("topics.status", &t.status),
             ("topics.diagnostics", &t.diagnostics),
             ("topics.markers", &t.markers),
+            ("topics.thrust", &t.thrust),
+            ("topics.plume", &t.plume),
         ] {
             // Relative and `~/` names are allowed: they resolve in the node's namespace.
             super::args::expand(name, "/", super::NODE_NAME)
@@ -358,6 +400,8 @@ impl NodeConfig {
             ("topics.status", &mut t.status),
             ("topics.diagnostics", &mut t.diagnostics),
             ("topics.markers", &mut t.markers),
+            ("topics.thrust", &mut t.thrust),
+            ("topics.plume", &mut t.plume),
         ] {
             *name = ros
                 .resolve(name, super::NODE_NAME)

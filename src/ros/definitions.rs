@@ -105,6 +105,10 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
         "lunar_dust_msgs/PredictorStatus",
         include_str!("../../msg/msg/PredictorStatus.msg"),
     ),
+    (
+        "lunar_dust_msgs/PlumePrediction",
+        include_str!("../../msg/msg/PlumePrediction.msg"),
+    ),
 ];
 
 /// The ROS 2 types the node uses, as `pkg/msg/Name`.
@@ -121,6 +125,8 @@ pub const DUST_PREDICTION: &str = "lunar_dust_msgs/msg/DustPrediction";
 pub const HEIGHT_HISTOGRAM: &str = "lunar_dust_msgs/msg/HeightHistogram";
 /// Status output: refusals, runs started, failures.
 pub const PREDICTOR_STATUS: &str = "lunar_dust_msgs/msg/PredictorStatus";
+/// Ours: the plume's steady state.
+pub const PLUME_PREDICTION: &str = "lunar_dust_msgs/msg/PlumePrediction";
 /// Diagnostics output.
 pub const DIAGNOSTIC_ARRAY: &str = "diagnostic_msgs/msg/DiagnosticArray";
 /// The 3-D markers of the dust cloud.

@@ -34,13 +34,16 @@ pub enum InputTopic {
     Attitude,
     /// `sensor_msgs/msg/Range`.
     Altitude,
+    /// `geometry_msgs/msg/WrenchStamped` (the plume path's).
+    Thrust,
 }
 
 impl InputTopic {
-    const ALL: [InputTopic; 3] = [
+    const ALL: [InputTopic; 4] = [
         InputTopic::Velocity,
         InputTopic::Attitude,
         InputTopic::Altitude,
+        InputTopic::Thrust,
     ];
 
     fn name(self) -> &'static str {
@@ -48,6 +51,7 @@ impl InputTopic {
             InputTopic::Velocity => "velocity",
             InputTopic::Attitude => "attitude",
             InputTopic::Altitude => "altitude",
+            InputTopic::Thrust => "thrust",
         }
     }
 }
@@ -106,7 +110,7 @@ pub struct Diagnostics {
     stale_after_s: f64,
     atlas_path: Option<String>,
     recording: Option<String>,
-    arrivals: [Arrivals; 3],
+    arrivals: [Arrivals; 4],
     first_input_s: Option<f64>,
     last_input_s: Option<f64>,
     newest_lag_s: Option<f64>,

@@ -6,10 +6,10 @@
 use std::collections::BTreeMap;
 
 use super::config::{NodeConfig, Thresholds};
-use super::input::{Candidate, InputRules, Inputs, Rejection, differs};
+use super::input::{Candidate, InputRules, Inputs, Refusal, Rejection, differs, kinds};
 use super::msgs::{
     DustPrediction, Header, HeightHistogram, PredictorStatus, QuaternionStamped, Range, Stddevs,
-    TwistStamped,
+    TwistStamped, WrenchStamped,
 };
 use crate::atlas::Atlas;
 use crate::config::{LandingConfig, Touchdown};
@@ -24,6 +24,19 @@ pub enum Input {
     Attitude(QuaternionStamped),
     /// `sensor_msgs/msg/Range` on the altitude topic.
     Altitude(Range),
+    /// `geometry_msgs/msg/WrenchStamped` on the thrust topic (the plume path's).
+    Thrust(WrenchStamped),
+}
+
+/// What a thrust must be for the plume path: in the lander's body frame, finite, its `force.z`
+/// (along the body's up axis, the engine's push) between 0 (engine off) and the lander's
+/// maximum.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThrustRules {
+    /// The body frame's name.
+    pub frame_id: String,
+    /// The plume configuration's `lander.max_thrust_n`, N.
+    pub max_thrust_n: f64,
 }
 
 /// A refusal of the same kind ([`crate::ros::input::kinds`]) is published at most once per this
@@ -50,6 +63,10 @@ pub struct Gate {
     last_rejection: Option<(f64, Rejection)>,
     last_published: BTreeMap<&'static str, f64>,
     rejected: BTreeMap<&'static str, u64>,
+    /// None: thrust messages are not the node's concern (no plume path) and are ignored.
+    thrust_rules: Option<ThrustRules>,
+    /// When the last thrust was taken, if it has not been settled ([`Gate::take_thrust`]).
+    thrust_taken: Option<f64>,
 }
 
 impl Gate {
@@ -72,7 +89,79 @@ impl Gate {
             last_rejection: None,
             last_published: BTreeMap::new(),
             rejected: BTreeMap::new(),
+            thrust_rules: None,
+            thrust_taken: None,
         }
+    }
+
+    /// Takes thrust messages under `rules` (the plume path's); without, they are ignored.
+    pub fn with_thrust(mut self, rules: ThrustRules) -> Self {
+        self.thrust_rules = Some(rules);
+        self
+    }
+
+    /// The latest accepted inputs.
+    pub fn inputs(&self) -> &Inputs {
+        &self.inputs
+    }
+
+    /// When a thrust was taken since the last call (s since the epoch), if one was: the plume
+    /// path answers the instant ([`crate::ros::plume::PlumeTrack::settle`]).
+    pub fn take_thrust(&mut self) -> Option<f64> {
+        self.thrust_taken.take()
+    }
+
+    /// Counts and rate-limits `r`, a refusal from outside the input rules (the plume path's):
+    /// returns it if it is to be published, as [`Gate::receive`] does.
+    pub fn refused(&mut self, r: Rejection, now_s: f64) -> Option<Rejection> {
+        self.refuse(r, now_s)
+    }
+
+    /// Checks a thrust on arrival.
+    fn check_thrust(
+        &self,
+        rules: &ThrustRules,
+        m: &WrenchStamped,
+        now_s: f64,
+    ) -> Result<(), Refusal> {
+        if m.header.frame_id != rules.frame_id {
+            return Err((
+                kinds::UNKNOWN_FRAME,
+                format!(
+                    "thrust: header.frame_id {:?} is not the lander's body frame {:?}",
+                    m.header.frame_id, rules.frame_id
+                ),
+            ));
+        }
+        let f = m.wrench.force;
+        if ![f.x, f.y, f.z].iter().all(|c| c.is_finite()) {
+            return Err((
+                kinds::NOT_FINITE,
+                format!(
+                    "thrust: wrench.force ({}, {}, {}) is not finite",
+                    f.x, f.y, f.z
+                ),
+            ));
+        }
+        if f.z < 0.0 {
+            return Err((
+                kinds::THRUST_NEGATIVE,
+                format!(
+                    "thrust: wrench.force.z {} N is negative (the engine pushes along the body's +z)",
+                    f.z
+                ),
+            ));
+        }
+        if f.z > rules.max_thrust_n {
+            return Err((
+                kinds::THRUST_ABOVE_LIMIT,
+                format!(
+                    "thrust: wrench.force.z {} N is above the lander's maximum {} N",
+                    f.z, rules.max_thrust_n
+                ),
+            ));
+        }
+        super::input::stamp_check(&self.rules.limits, "thrust", m.header.stamp, now_s)
     }
 
     /// Takes the run-time parameters of `cfg` (input limits, touchdown model, thresholds, rate;
@@ -88,6 +177,25 @@ impl Gate {
     /// if the message is refused and no refusal of its kind went out in the last
     /// [`REJECTION_REPEAT_S`]. The touchdown it implies is judged by [`Gate::settle`].
     pub fn receive(&mut self, m: Input, now_s: f64) -> Option<Rejection> {
+        if let Input::Thrust(w) = m {
+            let rules = self.thrust_rules.as_ref()?;
+            if let Err((kind, message)) = self.check_thrust(rules, &w, now_s) {
+                let stamp = w.header.stamp;
+                return self.refuse(
+                    Rejection {
+                        kind,
+                        message,
+                        velocity: Default::default(),
+                        attitude: Default::default(),
+                        stamp,
+                    },
+                    now_s,
+                );
+            }
+            self.inputs.thrust = Some(w);
+            self.thrust_taken = Some(now_s);
+            return None;
+        }
         let v_now = self.inputs.velocity.as_ref().map(|v| v.twist.linear);
         let q_now = self.inputs.attitude.as_ref().map(|a| a.quaternion);
         let (checked, stamp, v, q) = match &m {
@@ -109,6 +217,7 @@ impl Gate {
                 Default::default(),
                 Default::default(),
             ),
+            Input::Thrust(_) => unreachable!("taken above"),
         };
         if let Err((kind, message)) = checked {
             return self.refuse(
@@ -127,6 +236,7 @@ impl Gate {
             Input::Velocity(v) => self.inputs.velocity = Some(v),
             Input::Attitude(a) => self.inputs.attitude = Some(a),
             Input::Altitude(r) => self.inputs.altitude = Some(r),
+            Input::Thrust(_) => unreachable!("taken above"),
         }
         let had_velocity = self.unsettled.is_some_and(|(_, v)| v);
         self.unsettled = Some((now_s, had_velocity || is_velocity));
@@ -177,6 +287,7 @@ impl Gate {
             Input::Velocity(v) => (v.twist.linear, Default::default(), v.header.stamp),
             Input::Attitude(a) => (Default::default(), a.quaternion, a.header.stamp),
             Input::Altitude(r) => (Default::default(), Default::default(), r.header.stamp),
+            Input::Thrust(w) => (Default::default(), Default::default(), w.header.stamp),
         };
         self.refuse(
             Rejection {

@@ -4,7 +4,9 @@
 use nalgebra::{Quaternion as NQuaternion, UnitQuaternion};
 
 use super::config::{InputLimits, Thresholds, TouchdownModel};
-use super::msgs::{Quaternion, QuaternionStamped, Range, Time, TwistStamped, Vector3};
+use super::msgs::{
+    Quaternion, QuaternionStamped, Range, Time, TwistStamped, Vector3, WrenchStamped,
+};
 use crate::config::{Touchdown, TouchdownConfig};
 use crate::dem::Vec3;
 
@@ -17,6 +19,8 @@ pub struct Inputs {
     pub attitude: Option<QuaternionStamped>,
     /// Height above the surface.
     pub altitude: Option<Range>,
+    /// The engine's thrust (body frame), when the node has a plume path.
+    pub thrust: Option<WrenchStamped>,
 }
 
 /// A touchdown ready to predict, with what the message reports as used.
@@ -84,6 +88,13 @@ pub mod kinds {
     pub const TILT_ABOVE_LIMIT: &str = "tilt_above_limit";
     /// Any other touchdown the predictor refuses.
     pub const TOUCHDOWN_REFUSED: &str = "touchdown_refused";
+    /// A thrust whose `force.z` (along the body's up axis) is negative: an engine pulls no one
+    /// down.
+    pub const THRUST_NEGATIVE: &str = "thrust_negative";
+    /// A thrust above the plume configuration's `lander.max_thrust_n`.
+    pub const THRUST_ABOVE_LIMIT: &str = "thrust_above_limit";
+    /// A plume the gas model refuses: the nozzle at or below the surface, an engine pointing up.
+    pub const PLUME_REFUSED: &str = "plume_refused";
 }
 
 /// The kind of a touchdown the predictor's limits refuse.
@@ -125,7 +136,12 @@ pub struct InputRules {
     pub gravity_mps2: f64,
 }
 
-fn stamp_check(limits: &InputLimits, what: &str, stamp: Time, now_s: f64) -> Result<(), Refusal> {
+pub(crate) fn stamp_check(
+    limits: &InputLimits,
+    what: &str,
+    stamp: Time,
+    now_s: f64,
+) -> Result<(), Refusal> {
     let t = stamp.as_secs_f64();
     if t > now_s + limits.max_future_s {
         return Err((
@@ -437,7 +453,7 @@ mod tests {
         let inputs = Inputs {
             velocity: Some(vel(NOW, 0.0, 0.0, -2.0)),
             attitude: Some(att(NOW - 0.1, 1.0, 0.0, 0.0, 0.0)),
-            altitude: None,
+            ..Inputs::default()
         };
         let c = r.candidate(&inputs, NOW).unwrap();
         assert_eq!(c.touchdown.velocity_mps, Vec3::new(0.0, 0.0, -2.0));
@@ -455,6 +471,7 @@ mod tests {
                 range: 0.5,
                 ..Range::default()
             }),
+            thrust: None,
         };
         let c = r.candidate(&inputs, NOW).unwrap();
         let vz = -(1.0f64 + 2.0 * 1.62 * 0.5).sqrt();
@@ -524,7 +541,7 @@ mod tests {
         let with = |v: TwistStamped, a: Option<QuaternionStamped>| Inputs {
             velocity: Some(v),
             attitude: a,
-            altitude: None,
+            ..Inputs::default()
         };
         let ok_att = Some(att(NOW, 1.0, 0.0, 0.0, 0.0));
         let refusal = |i: &Inputs| {

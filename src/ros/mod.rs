@@ -12,6 +12,7 @@
 //! | [`args`] | `--ros-args`: node name, namespace, remappings, parameters (rcl's grammar) |
 //! | [`markers`] | the dust cloud as RViz / Foxglove markers (`visualization_msgs/MarkerArray`) |
 //! | [`parameters`] | the declared ROS parameters: types, ranges, descriptions, which may change at run time |
+//! | [`plume`] | the plume path: each thrust answered with the plume's steady state, on an explicit clock |
 //! | [`tf`] | the frames stated on `/tf_static` (surface frame, touchdown frame) |
 //! | [`definitions`] | the `.msg` texts of every type used (bag schemas, schema checks) |
 
@@ -24,6 +25,7 @@ pub mod input;
 pub mod markers;
 pub mod msgs;
 pub mod parameters;
+pub mod plume;
 pub mod tf;
 
 /// The node's default ROS name (`-r __node:=NAME` renames it).

@@ -349,6 +349,64 @@ impl PredictorStatus {
     pub const PREDICTING: u8 = 3;
 }
 
+/// `lunar_dust_msgs/msg/PlumePrediction`: the engine plume's steady state at one instant of a
+/// powered descent, and the soil eroded so far (`msg/msg/PlumePrediction.msg`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct PlumePrediction {
+    /// Stamp of the thrust message; frame: the surface frame.
+    pub header: Header,
+    /// [`PlumePrediction::ENGINE_OFF`], [`PlumePrediction::ERODING`] or
+    /// [`PlumePrediction::NOT_ERODING`].
+    pub state: u8,
+    /// Height of the nozzle exit, m.
+    pub nozzle_altitude_m: f64,
+    /// Thrust, N.
+    pub thrust_n: f64,
+    /// Body to surface frame, as used.
+    pub attitude: Quaternion,
+    /// The wall pressure integrated over the surface, N.
+    pub surface_force_n: f64,
+    /// Peak wall pressure, Pa.
+    pub stagnation_pressure_pa: f64,
+    /// Peak wall shear stress, Pa.
+    pub peak_shear_stress_pa: f64,
+    /// Eroded mass per second, kg/s.
+    pub erosion_rate_kg_per_s: f64,
+    /// Mass eroded since the first answer, kg.
+    pub eroded_mass_kg: f64,
+    /// Onset altitude of erosion at this thrust and attitude, m (NaN: none from 0.1 m up).
+    pub onset_altitude_m: f64,
+    /// Share of the eroded mass that leaves the gas.
+    pub ejecta_escaped_fraction: f64,
+    /// Mass-weighted median launch angle, degrees (NaN without ejecta).
+    pub ejecta_angle_median_deg: f64,
+    /// Its 90th percentile, degrees.
+    pub ejecta_angle_p90_deg: f64,
+    /// Fastest parcel, m/s.
+    pub ejecta_max_speed_mps: f64,
+    /// The soil's size classes, micrometres.
+    pub diameters_um: Vec<f64>,
+    /// Median launch speed per diameter, m/s (NaN where none leaves the gas).
+    pub ejecta_speed_mps: Vec<f64>,
+    /// Median range per diameter, m.
+    pub ejecta_range_m: Vec<f64>,
+    /// The cloud is counted within this distance of the point under the nozzle, m.
+    pub capture_radius_m: f64,
+    /// Edges of the cloud's height bands, m.
+    pub height_band_edges_m: Vec<f64>,
+    /// Grains aloft per height band (steady state).
+    pub grains_per_height_band: Vec<f64>,
+}
+
+impl PlumePrediction {
+    /// The engine is off (thrust 0): nothing is blown.
+    pub const ENGINE_OFF: u8 = 0;
+    /// The plume erodes the surface.
+    pub const ERODING: u8 = 1;
+    /// The engine fires above the onset of erosion: nothing is blown.
+    pub const NOT_ERODING: u8 = 2;
+}
+
 /// The standard deviations of an atlas answer's headline figures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stddevs {

@@ -162,6 +162,12 @@ pub const SPECS: &[Spec] = &[
                       and publish its answer",
         read_only: false,
     },
+    double(
+        "plume_rate_hz",
+        1e-3,
+        1e3,
+        "Plume answers per second at most, Hz",
+    ),
     fixed(
         "use_sim_time",
         Kind::Bool,
@@ -236,6 +242,36 @@ pub const SPECS: &[Spec] = &[
         "topics.markers",
         ANY,
         "visualization_msgs/msg/MarkerArray out (RViz, Foxglove 3-D)",
+    ),
+    fixed(
+        "topics.thrust",
+        ANY,
+        "geometry_msgs/msg/WrenchStamped in: the engine's thrust, body frame (plume path)",
+    ),
+    fixed(
+        "topics.plume",
+        ANY,
+        "lunar_dust_msgs/msg/PlumePrediction out (latched): the plume's steady state",
+    ),
+    fixed(
+        "plume_config",
+        ANY,
+        "The plume configuration: the lander's engines and soil (empty: no plume path)",
+    ),
+    fixed(
+        "plume_thrust_frame_id",
+        ANY,
+        "The lander's body frame, the frame thrust messages must be in",
+    ),
+    fixed(
+        "plume_launch_sites",
+        Kind::Integer,
+        "Ejecta launch sites per sector the node flies (fewer answer faster)",
+    ),
+    fixed(
+        "plume_launch_heights",
+        Kind::Integer,
+        "Ejecta launch heights per site the node flies (fewer answer faster)",
     ),
 ];
 

@@ -5,3 +5,5 @@ predictor_config: node_tiny.yaml
 discovery_range: LOCALHOST
 atlas: atlas_tiny_descent.atlas
 refine_with_dem: false
+# The plume path over the sample descents' lander (their thrust is its weight's).
+plume_config: ../../config/plume_change4.yaml

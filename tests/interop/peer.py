@@ -320,12 +320,69 @@ REJECTED_INPUT = 1
 FAILED = 2
 PREDICTING = 3
 
+@final
+@dataclasses.dataclass
+class Range_(IdlStruct, typename="sensor_msgs::msg::dds_::Range_"):
+    """sensor_msgs/Range as Jazzy defines it (with `variance`)."""
+    header: Header_ = field(default_factory=Header_)
+    radiation_type: uint8 = 0
+    field_of_view: float32 = 0.0
+    min_range: float32 = 0.0
+    max_range: float32 = 0.0
+    range: float32 = 0.0
+    variance: float32 = 0.0
+
+
+@final
+@dataclasses.dataclass
+class Wrench_(IdlStruct, typename="geometry_msgs::msg::dds_::Wrench_"):
+    force: Vector3_ = field(default_factory=Vector3_)
+    torque: Vector3_ = field(default_factory=Vector3_)
+
+
+@final
+@dataclasses.dataclass
+class WrenchStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::WrenchStamped_"):
+    header: Header_ = field(default_factory=Header_)
+    wrench: Wrench_ = field(default_factory=Wrench_)
+
+
+@final
+@dataclasses.dataclass
+class PlumePrediction_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::PlumePrediction_"):
+    """lunar_dust_msgs/PlumePrediction, from msg/msg/PlumePrediction.msg."""
+    header: Header_ = field(default_factory=Header_)
+    state: uint8 = 0
+    nozzle_altitude_m: float64 = 0.0
+    thrust_n: float64 = 0.0
+    attitude: Quaternion_ = field(default_factory=Quaternion_)
+    surface_force_n: float64 = 0.0
+    stagnation_pressure_pa: float64 = 0.0
+    peak_shear_stress_pa: float64 = 0.0
+    erosion_rate_kg_per_s: float64 = 0.0
+    eroded_mass_kg: float64 = 0.0
+    onset_altitude_m: float64 = 0.0
+    ejecta_escaped_fraction: float64 = 0.0
+    ejecta_angle_median_deg: float64 = 0.0
+    ejecta_angle_p90_deg: float64 = 0.0
+    ejecta_max_speed_mps: float64 = 0.0
+    diameters_um: sequence[float64] = field(default_factory=list)
+    ejecta_speed_mps: sequence[float64] = field(default_factory=list)
+    ejecta_range_m: sequence[float64] = field(default_factory=list)
+    capture_radius_m: float64 = 0.0
+    height_band_edges_m: sequence[float64] = field(default_factory=list)
+    grains_per_height_band: sequence[float64] = field(default_factory=list)
+
+
 TOPIC_VELOCITY = "rt/lander/velocity"
 TOPIC_ATTITUDE = "rt/lander/attitude"
 TOPIC_PREDICTION = "rt/dust/prediction"
 TOPIC_HISTOGRAM = "rt/dust/height_histogram"
 TOPIC_STATUS = "rt/dust/status"
 TOPIC_DIAGNOSTICS = "rt/diagnostics"
+TOPIC_ALTITUDE = "rt/lander/altitude"
+TOPIC_THRUST = "rt/lander/thrust"
+TOPIC_PLUME = "rt/dust/plume"
 
 # Writers emit XCDR1 only (what ROS 2 sends and expects). Readers accept XCDR1 and XCDR2.
 XCDR1_ONLY = Policy.DataRepresentation(use_cdrv0_representation=True)

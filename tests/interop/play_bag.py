@@ -2,22 +2,21 @@
 """Plays a recorded descent to the node as `ros2 bag play --clock` does, from Cyclone DDS.
 
 Reads the bag with Foxglove's MCAP reader and ROS 2 decoder (`mcap`, `mcap-ros2-support`),
-and publishes, at the bag's pace, its velocity, attitude and altitude messages (ROS 2 naming,
-XCDR1, reliable, volatile, keep last 10) and the bag's time on `/clock`
+and publishes, at the bag's pace, its velocity, attitude, altitude and thrust messages (ROS 2
+naming, XCDR1, reliable, volatile, keep last 10) and the bag's time on `/clock`
 (rosgraph_msgs/Clock, best effort, keep last 1, as rclcpp's ClockQoS): at each instant of
 the bag, 10 ms before its messages, so the node's clock reads the log time when they arrive;
 after the last message every 10 ms for --tail-s (a due prediction then starts, as in the
-replay). Collects the node's DustPrediction and PredictorStatus.
+replay). Collects the node's DustPrediction, PredictorStatus and PlumePrediction.
 
 Usage (inside a loopback-only network namespace):
 
     python3 play_bag.py --domain N --bag BAG.mcap [--tail-s 2] [--wait-ready-s 60]
 
-Stdout: one JSON line {"predictions": [...], "statuses": [...], "played": n}.
+Stdout: one JSON line {"predictions": [...], "statuses": [...], "plumes": [...], "played": n}.
 """
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -27,28 +26,15 @@ from typing import Any, List
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import peer  # noqa: E402  (sets CYCLONEDDS_URI before any participant)
 from peer import (  # noqa: E402
-    Clock_, DataReader, DataWriter, DiagnosticArray_, DomainParticipant, DustPrediction_,
-    Header_, IdlStruct, InvalidSample, Policy, PredictorStatus_, Publisher, Qos, Quaternion_,
-    QuaternionStamped_, Subscriber, Time_, Topic, Twist_, TwistStamped_, Vector3_, XCDR1_ONLY,
-    final, float32, input_qos, log, output_reader_qos, status_reader_qos, to_jsonable, uint8,
+    Clock_, DataReader, DataWriter, DiagnosticArray_, DomainParticipant, Header_,
+    InvalidSample, PlumePrediction_, Policy, Publisher, Qos, Quaternion_, QuaternionStamped_,
+    Range_, Subscriber, Time_, Topic, Twist_, TwistStamped_, Vector3_, Wrench_, WrenchStamped_,
+    XCDR1_ONLY, DustPrediction_, PredictorStatus_, input_qos, log, output_reader_qos,
+    status_reader_qos, to_jsonable,
 )
-from dataclasses import field  # noqa: E402
 
 from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
-
-
-@final
-@dataclasses.dataclass
-class Range_(IdlStruct, typename="sensor_msgs::msg::dds_::Range_"):
-    """sensor_msgs/Range as Jazzy defines it (with `variance`)."""
-    header: Header_ = field(default_factory=Header_)
-    radiation_type: uint8 = 0
-    field_of_view: float32 = 0.0
-    min_range: float32 = 0.0
-    max_range: float32 = 0.0
-    range: float32 = 0.0
-    variance: float32 = 0.0
 
 
 def header(h: Any) -> Header_:
@@ -68,6 +54,10 @@ def convert(schema: str, m: Any):
                       field_of_view=m.field_of_view, min_range=m.min_range,
                       max_range=m.max_range, range=m.range,
                       variance=getattr(m, "variance", 0.0))
+    if schema == "geometry_msgs/msg/WrenchStamped":
+        f, t = m.wrench.force, m.wrench.torque
+        return WrenchStamped_(header=header(m.header), wrench=Wrench_(
+            force=Vector3_(f.x, f.y, f.z), torque=Vector3_(t.x, t.y, t.z)))
     return None
 
 
@@ -100,7 +90,7 @@ def main(argv: List[str]) -> int:
     dp = DomainParticipant(args.domain)
     pub, sub = Publisher(dp), Subscriber(dp)
     types = {"/lander/velocity": TwistStamped_, "/lander/attitude": QuaternionStamped_,
-             "/lander/altitude": Range_}
+             "/lander/altitude": Range_, "/lander/thrust": WrenchStamped_}
     writers = {t: DataWriter(pub, Topic(dp, "rt" + t, types[t]), qos=input_qos()) for t in topics}
     w_clock = DataWriter(pub, Topic(dp, "rt/clock", Clock_), qos=Qos(
         Policy.Reliability.BestEffort, Policy.History.KeepLast(1), XCDR1_ONLY))
@@ -110,8 +100,11 @@ def main(argv: List[str]) -> int:
                           qos=status_reader_qos())
     r_diag = DataReader(sub, Topic(dp, "rt/diagnostics", DiagnosticArray_),
                         qos=status_reader_qos())
+    r_plume = DataReader(sub, Topic(dp, "rt/dust/plume", PlumePrediction_),
+                         qos=output_reader_qos("transient_local"))
     predictions: List[Any] = []
     statuses: List[Any] = []
+    plumes: List[Any] = []
 
     def poll() -> None:
         for s in r_pred.take(N=64):
@@ -120,6 +113,9 @@ def main(argv: List[str]) -> int:
         for s in r_status.take(N=64):
             if not isinstance(s, InvalidSample):
                 statuses.append(to_jsonable(s))
+        for s in r_plume.take(N=64):
+            if not isinstance(s, InvalidSample):
+                plumes.append(to_jsonable(s))
 
     # The node ready (its atlas loaded: the predictor's diagnostic OK) and every reader matched.
     t0 = time.monotonic()
@@ -180,7 +176,8 @@ def main(argv: List[str]) -> int:
     log(f"played {len(messages)} messages in {time.monotonic() - start:.2f} s; "
         f"{len(predictions)} predictions, {len(statuses)} statuses")
     sys.stdout.write(json.dumps({"predictions": predictions, "statuses": statuses,
-                                 "played": len(messages)}, allow_nan=False) + "\n")
+                                 "plumes": plumes, "played": len(messages)},
+                                allow_nan=False) + "\n")
     return 0
 
 
