@@ -20,7 +20,7 @@ use lunar_dust::ros::config::{NodeConfig, Topics};
 use lunar_dust::ros::definitions as defs;
 use lunar_dust::ros::msgs::{
     DustPrediction, Header, PredictorStatus, Quaternion, QuaternionStamped, Time, Twist,
-    TwistStamped, Vector3, WrenchStamped,
+    TwistStamped, Vector3,
 };
 use serde_json::Value;
 
@@ -1141,34 +1141,7 @@ fn the_replay_answers_a_recorded_thrust_from_the_plume() {
 
     // A bag whose thrust goes bad mid-descent: refused by name, the next good one answered.
     let bad = tmp("plume-bad-thrust.mcap");
-    {
-        let src = Bag::open(bag_path).unwrap();
-        let mut w = BagWriter::create(&bad).unwrap();
-        let ids: Vec<_> = src
-            .topics
-            .iter()
-            .map(|t| {
-                w.add_topic_with_schema(&t.name, &t.ty, &t.schema_text, OfferedQos::DEFAULT, None)
-                    .unwrap()
-            })
-            .collect();
-        let (thrust_topic, _) = src.topic("/lander/thrust").unwrap();
-        let mut n = 0;
-        for m in &src.messages {
-            let mut data = m.data.clone();
-            if m.topic == thrust_topic {
-                n += 1;
-                if n == 30 {
-                    let mut f: WrenchStamped = cdr::decode(&m.data).unwrap();
-                    f.wrench.force.z = f64::NAN;
-                    data = cdr::encode(&f).unwrap();
-                }
-            }
-            w.write(ids[m.topic], m.log_time_ns, m.publish_time_ns, &data)
-                .unwrap();
-        }
-        w.finish().unwrap();
-    }
+    common::with_bad_thrusts(bag_path, &bad, &[(30, f64::NAN)]);
     let r2 = ReplayPlan::open(&bad, &cfg, &[])
         .unwrap()
         .run(&tmp("plume-bad-out.mcap"), &predictor, &mut |_| {})

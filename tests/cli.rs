@@ -307,6 +307,29 @@ fn descend_writes_the_descent_s_erosion() {
     assert!(ejecta.len() >= 5, "{} samples", ejecta.len());
     let csv = std::fs::read_to_string(out.join("ejecta.csv")).unwrap();
     assert_eq!(csv.lines().count(), ejecta.len() + 1);
+    // The eroded mass flux against radius at each sample integrates to its erosion rate.
+    // (Geometric rings: a ring of mid-radius r spans pi r^2 (q - 1/q), q the radii's ratio.)
+    for e in ejecta {
+        let rows: Vec<(f64, f64)> = e["mass_flux_by_radius"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| (r[0].as_f64().unwrap(), r[1].as_f64().unwrap()))
+            .collect();
+        assert!(rows.len() >= 2 && rows.iter().all(|r| r.1 > 0.0));
+        let q = rows[1].0 / rows[0].0;
+        let total: f64 = rows
+            .iter()
+            .map(|(r, m)| m * std::f64::consts::PI * r * r * (q - 1.0 / q))
+            .sum();
+        let rate = e["ejecta"]["mass_rate_kg_per_s"].as_f64().unwrap();
+        assert!(
+            (total / rate - 1.0).abs() < 1e-6,
+            "{total} against {rate} kg/s"
+        );
+    }
+    let flux = std::fs::read_to_string(out.join("mass_flux.csv")).unwrap();
+    assert!(flux.lines().count() > ejecta.len());
     let hist: f64 = v["ejecta_angle_histogram"]
         .as_array()
         .unwrap()
@@ -356,6 +379,35 @@ fn descend_writes_the_descent_s_erosion() {
         ]);
         assert!(!o.status.success());
         assert!(stderr(&o).contains("not an MCAP file"), "{}", stderr(&o));
+        // A named synthetic profile: the same descent as its sample bag, written beside.
+        let from_bag = v["eroded_mass_kg"].as_f64().unwrap();
+        let o = lunar_dust(&[
+            "descend",
+            "--config",
+            "config/plume_change4.yaml",
+            "--profile",
+            "vertical-2mps",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(
+            std::fs::read(out.join("vertical-2mps.mcap")).unwrap(),
+            std::fs::read("bags/descent-vertical-2mps.mcap").unwrap()
+        );
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("descent.json")).unwrap())
+                .unwrap();
+        assert_eq!(v["eroded_mass_kg"].as_f64().unwrap(), from_bag);
+        let o = lunar_dust(&[
+            "descend",
+            "--profile",
+            "sideways",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success());
+        assert!(stderr(&o).contains("unknown profile"), "{}", stderr(&o));
     }
     let o = lunar_dust(&[
         "descend",

@@ -1248,8 +1248,6 @@ fn a_parameter_set_mid_run_is_recorded_and_replayed() {
 /// refusals are, field for field, those `lunar-dust replay` writes for that bag.
 #[test]
 fn bad_thrusts_are_refused_and_the_node_keeps_answering() {
-    use lunar_dust::bag::{cdr, read::Bag, write::BagWriter, write::OfferedQos};
-    use lunar_dust::ros::msgs::WrenchStamped;
     if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
         interop::ensure_cyclonedds();
     }
@@ -1261,40 +1259,11 @@ fn bad_thrusts_are_refused_and_the_node_keeps_answering() {
         Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bad-thrust-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let bag = dir.join("bad-thrust.mcap");
-    {
-        let src = Bag::open(Path::new("bags/descent-vertical-2mps.mcap")).unwrap();
-        let mut w = BagWriter::create(&bag).unwrap();
-        let ids: Vec<_> = src
-            .topics
-            .iter()
-            .map(|t| {
-                w.add_topic_with_schema(&t.name, &t.ty, &t.schema_text, OfferedQos::DEFAULT, None)
-                    .unwrap()
-            })
-            .collect();
-        let (thrust, _) = src.topic("/lander/thrust").unwrap();
-        let mut n = 0;
-        for m in &src.messages {
-            let mut data = m.data.clone();
-            if m.topic == thrust {
-                n += 1;
-                let bad = match n {
-                    25 => Some(f64::NAN),
-                    45 => Some(-100.0),
-                    65 => Some(9000.0),
-                    _ => None,
-                };
-                if let Some(fz) = bad {
-                    let mut f: WrenchStamped = cdr::decode(&m.data).unwrap();
-                    f.wrench.force.z = fz;
-                    data = cdr::encode(&f).unwrap();
-                }
-            }
-            w.write(ids[m.topic], m.log_time_ns, m.publish_time_ns, &data)
-                .unwrap();
-        }
-        w.finish().unwrap();
-    }
+    common::with_bad_thrusts(
+        Path::new("bags/descent-vertical-2mps.mcap"),
+        &bag,
+        &[(25, f64::NAN), (45, -100.0), (65, 9000.0)],
+    );
     replay_predictions(&bag, config, &dir);
     let replayed = dir.join("replay.mcap");
     let expected_plumes = replay_topic(&replayed, "/dust/plume");

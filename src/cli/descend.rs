@@ -23,8 +23,14 @@ pub struct DescendArgs {
     /// (geometry_msgs/msg/WrenchStamped, body frame) and the altitude on /lander/altitude;
     /// the attitude on /lander/attitude if present.
     #[cfg(feature = "bag")]
-    #[arg(long, value_name = "BAG")]
+    #[arg(long, value_name = "BAG", conflicts_with = "profile")]
     pub bag: Option<PathBuf>,
+    /// A synthetic descent, as `lunar-dust synth-descent --profile NAME` writes it
+    /// (vertical-2mps, vertical-3mps or oblique-15deg: the sample bags' lander, powered to the
+    /// engine cut, then free fall): written to DIR/NAME.mcap, then integrated as --bag would.
+    #[cfg(feature = "bag")]
+    #[arg(long, value_name = "NAME")]
+    pub profile: Option<String>,
     /// Directory for descent.json, descent.csv, depth.csv and the figures.
     #[arg(long)]
     pub out: PathBuf,
@@ -137,9 +143,18 @@ pub fn run(a: DescendArgs) -> Result<()> {
         csv.push('\n');
     }
     write_file(&a.out.join("ejecta.csv"), &csv)?;
+    let mut csv = String::from("time_s,altitude_m,radius_m,mass_flux_kg_per_m2_s\n");
+    for s in &ejecta {
+        for (r, m) in &s.mass_flux_by_radius {
+            csv.push_str(&format!("{},{},{r},{m}\n", s.time_s, s.altitude_m));
+        }
+    }
+    write_file(&a.out.join("mass_flux.csv"), &csv)?;
     #[cfg(feature = "plots")]
     {
         use lunar_dust::plot::{Series, lines};
+        // The lander's name without its parenthesis, so that titles fit.
+        let short = cfg.lander.name.split(" (").next().unwrap_or_default();
         // One curve per figure, named after its file.
         let figure = |file: &str, title: &str, x: &str, y: &str, points: Vec<(f64, f64)>| {
             let series = Series {
@@ -148,7 +163,7 @@ pub fn run(a: DescendArgs) -> Result<()> {
             };
             lines(
                 &a.out.join(file),
-                &format!("{}: {title}", cfg.lander.name),
+                &format!("{short}: {title}"),
                 x,
                 y,
                 &[series],
@@ -222,7 +237,7 @@ pub fn run(a: DescendArgs) -> Result<()> {
             &a.out.join("cloud.png"),
             &format!(
                 "{}: the cloud within {} m",
-                cfg.lander.name, cfg.ejecta.capture_radius_m
+                short, cfg.ejecta.capture_radius_m
             ),
             "nozzle-exit altitude, m",
             "log10 grains aloft",
@@ -254,7 +269,24 @@ pub fn run(a: DescendArgs) -> Result<()> {
 /// The samples to integrate, and where they come from.
 fn samples(a: &DescendArgs, cfg: &PlumeConfig) -> Result<(Vec<DescentSample>, String)> {
     #[cfg(feature = "bag")]
-    if let Some(path) = &a.bag {
+    let profile_bag = match &a.profile {
+        Some(name) => {
+            let p = lunar_dust::bag::synth::named(name).map_err(anyhow::Error::msg)?;
+            std::fs::create_dir_all(&a.out)
+                .with_context(|| format!("cannot create {}", a.out.display()))?;
+            let path = a.out.join(format!("{name}.mcap"));
+            if path.exists() {
+                std::fs::remove_file(&path)
+                    .with_context(|| format!("cannot replace {}", path.display()))?;
+            }
+            p.write(&path, &lunar_dust::ros::config::Topics::default())
+                .with_context(|| format!("writing the profile {name} to {}", path.display()))?;
+            Some(path)
+        }
+        None => None,
+    };
+    #[cfg(feature = "bag")]
+    if let Some(path) = a.bag.as_ref().or(profile_bag.as_ref()) {
         let bag = lunar_dust::bag::read::Bag::open(path)?;
         let s = lunar_dust::bag::thrust::descent_samples(
             &bag,

@@ -219,6 +219,9 @@ pub struct EjectaStep {
     pub weight_s: f64,
     /// The ejecta of the steady state there (over the undisturbed surface).
     pub ejecta: EjectaSummary,
+    /// The eroded mass flux against the distance from the stagnation point there: (radius, m;
+    /// azimuthal mean, kg/(m^2 s)), the rings that erode.
+    pub mass_flux_by_radius: Vec<(f64, f64)>,
 }
 
 /// The ejecta over a descent: the steady state's ejecta at powered samples at least `every_s`
@@ -260,11 +263,21 @@ pub fn ejecta_over(
             .get(k + 1)
             .map_or(s.time_s + s.duration_s, |n| n.time_s);
         if let Some(e) = ejecta_of(cfg, &plume, &grid, &field)? {
+            let mass_flux_by_radius = (0..grid.rings())
+                .map(|i| {
+                    (
+                        grid.radius_m(i),
+                        field.ring_mean(&field.erosion_rate_kg_per_m2_s, i),
+                    )
+                })
+                .filter(|(_, m)| *m > 0.0)
+                .collect();
             out.push(EjectaStep {
                 time_s: s.time_s,
                 altitude_m: s.altitude_m,
                 weight_s: (end - s.time_s).max(0.0),
                 ejecta: e,
+                mass_flux_by_radius,
             });
         }
         progress(k + 1, chosen.len());

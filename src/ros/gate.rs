@@ -180,17 +180,7 @@ impl Gate {
         if let Input::Thrust(w) = m {
             let rules = self.thrust_rules.as_ref()?;
             if let Err((kind, message)) = self.check_thrust(rules, &w, now_s) {
-                let stamp = w.header.stamp;
-                return self.refuse(
-                    Rejection {
-                        kind,
-                        message,
-                        velocity: Default::default(),
-                        attitude: Default::default(),
-                        stamp,
-                    },
-                    now_s,
-                );
+                return self.refuse(Rejection::of(kind, message, w.header.stamp), now_s);
             }
             self.inputs.thrust = Some(w);
             self.thrust_taken = Some(now_s);

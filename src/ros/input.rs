@@ -51,6 +51,19 @@ pub struct Rejection {
     pub stamp: Time,
 }
 
+impl Rejection {
+    /// A refusal of a message that carries no velocity or attitude (a thrust).
+    pub fn of(kind: &'static str, message: String, stamp: Time) -> Self {
+        Rejection {
+            kind,
+            message,
+            velocity: Vector3::default(),
+            attitude: Quaternion::default(),
+            stamp,
+        }
+    }
+}
+
 /// The kinds of refusal: the `kind` of a refusal's `PredictorStatus`, the key of its count in
 /// the diagnostics, and what refusals are rate-limited by.
 pub mod kinds {

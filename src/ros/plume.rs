@@ -144,17 +144,8 @@ impl PlumeTrack {
         let thrust = inputs.thrust.clone()?;
         let stamp = thrust.header.stamp;
         let refuse = |gate: &mut Gate, kind: &'static str, message: String| {
-            gate.refused(
-                Rejection {
-                    kind,
-                    message,
-                    velocity: Default::default(),
-                    attitude: Default::default(),
-                    stamp,
-                },
-                now_s,
-            )
-            .map(PlumeEvent::Refused)
+            gate.refused(Rejection::of(kind, message, stamp), now_s)
+                .map(PlumeEvent::Refused)
         };
         let Some(altitude) = inputs.altitude.as_ref() else {
             return refuse(

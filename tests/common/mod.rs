@@ -98,3 +98,36 @@ pub fn settling_box(count: usize) -> World {
 
 /// Side of the settling box, m.
 pub const BOX: f64 = 0.024;
+
+/// Copies the bag `src` to `dst` with the thrust (`/lander/thrust`'s `force.z`) of its `k`-th
+/// thrust message (1-based) replaced by `fz`, for each `(k, fz)` of `bad`.
+pub fn with_bad_thrusts(src: &std::path::Path, dst: &std::path::Path, bad: &[(usize, f64)]) {
+    use lunar_dust::bag::{cdr, read::Bag, write::BagWriter, write::OfferedQos};
+    use lunar_dust::ros::msgs::WrenchStamped;
+    let src = Bag::open(src).unwrap();
+    let mut w = BagWriter::create(dst).unwrap();
+    let ids: Vec<_> = src
+        .topics
+        .iter()
+        .map(|t| {
+            w.add_topic_with_schema(&t.name, &t.ty, &t.schema_text, OfferedQos::DEFAULT, None)
+                .unwrap()
+        })
+        .collect();
+    let (thrust, _) = src.topic("/lander/thrust").unwrap();
+    let mut n = 0;
+    for m in &src.messages {
+        let mut data = m.data.clone();
+        if m.topic == thrust {
+            n += 1;
+            if let Some((_, fz)) = bad.iter().find(|(k, _)| *k == n) {
+                let mut f: WrenchStamped = cdr::decode(&m.data).unwrap();
+                f.wrench.force.z = *fz;
+                data = cdr::encode(&f).unwrap();
+            }
+        }
+        w.write(ids[m.topic], m.log_time_ns, m.publish_time_ns, &data)
+            .unwrap();
+    }
+    w.finish().unwrap();
+}
