@@ -164,6 +164,18 @@ impl Gate {
         super::input::stamp_check(&self.rules.limits, "thrust", m.header.stamp, now_s)
     }
 
+    /// Takes a thrust (the plume path's; ignored without [`ThrustRules`]): checked, kept for
+    /// [`Gate::take_thrust`]; the touchdown is not its concern.
+    fn receive_thrust(&mut self, w: WrenchStamped, now_s: f64) -> Option<Rejection> {
+        let rules = self.thrust_rules.as_ref()?;
+        if let Err((kind, message)) = self.check_thrust(rules, &w, now_s) {
+            return self.refuse(Rejection::of(kind, message, w.header.stamp), now_s);
+        }
+        self.inputs.thrust = Some(w);
+        self.thrust_taken = Some(now_s);
+        None
+    }
+
     /// Takes the run-time parameters of `cfg` (input limits, touchdown model, thresholds, rate;
     /// [`crate::ros::parameters`]); what was received and decided so far stays.
     pub fn reconfigure(&mut self, cfg: &NodeConfig) {
@@ -177,15 +189,6 @@ impl Gate {
     /// if the message is refused and no refusal of its kind went out in the last
     /// [`REJECTION_REPEAT_S`]. The touchdown it implies is judged by [`Gate::settle`].
     pub fn receive(&mut self, m: Input, now_s: f64) -> Option<Rejection> {
-        if let Input::Thrust(w) = m {
-            let rules = self.thrust_rules.as_ref()?;
-            if let Err((kind, message)) = self.check_thrust(rules, &w, now_s) {
-                return self.refuse(Rejection::of(kind, message, w.header.stamp), now_s);
-            }
-            self.inputs.thrust = Some(w);
-            self.thrust_taken = Some(now_s);
-            return None;
-        }
         let v_now = self.inputs.velocity.as_ref().map(|v| v.twist.linear);
         let q_now = self.inputs.attitude.as_ref().map(|a| a.quaternion);
         let (checked, stamp, v, q) = match &m {
@@ -207,7 +210,7 @@ impl Gate {
                 Default::default(),
                 Default::default(),
             ),
-            Input::Thrust(_) => unreachable!("taken above"),
+            Input::Thrust(w) => return self.receive_thrust(w.clone(), now_s),
         };
         if let Err((kind, message)) = checked {
             return self.refuse(
@@ -226,7 +229,8 @@ impl Gate {
             Input::Velocity(v) => self.inputs.velocity = Some(v),
             Input::Attitude(a) => self.inputs.attitude = Some(a),
             Input::Altitude(r) => self.inputs.altitude = Some(r),
-            Input::Thrust(_) => unreachable!("taken above"),
+            // Taken by `receive_thrust` above; nothing of the touchdown's.
+            Input::Thrust(_) => return None,
         }
         let had_velocity = self.unsettled.is_some_and(|(_, v)| v);
         self.unsettled = Some((now_s, had_velocity || is_velocity));
