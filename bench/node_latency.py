@@ -42,6 +42,11 @@ def percentile(xs, p):
     return xs[k]
 
 
+def summary(xs):
+    return {"p50": percentile(xs, 50), "p90": percentile(xs, 90), "p99": percentile(xs, 99),
+            "max": max(xs) if xs else None}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--domain", type=int, default=0)
@@ -148,22 +153,12 @@ def main():
         "atlas_answers_timed": len(latencies),
         "answers_by_source": {("atlas" if k == peer.SOURCE_ATLAS else "dem"): v for k, v in by_source.items()},
         "messages_by_status": {str(k): v for k, v in statuses.items()},
-        "latency_ms": {
-            "p50": percentile(latencies, 50),
-            "p90": percentile(latencies, 90),
-            "p99": percentile(latencies, 99),
-            "max": max(latencies) if latencies else None,
-        },
+        "latency_ms": summary(latencies),
     }
     if plume:
         out["plume_answers_timed"] = len(plume_latencies)
         out["plume_answers_by_state"] = {str(k): v for k, v in plume_states.items()}
-        out["plume_latency_ms"] = {
-            "p50": percentile(plume_latencies, 50),
-            "p90": percentile(plume_latencies, 90),
-            "p99": percentile(plume_latencies, 99),
-            "max": max(plume_latencies) if plume_latencies else None,
-        }
+        out["plume_latency_ms"] = summary(plume_latencies)
     print(json.dumps(out))
     return 0 if latencies and (plume_latencies or not plume) else 3
 

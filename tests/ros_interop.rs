@@ -1033,6 +1033,18 @@ fn replay_predictions(bag: &Path, config: &str, dir: &Path) -> Vec<serde_json::V
         .unwrap_or_default()
 }
 
+/// The plume answers `got` equal `expected`, field for field (at least the 7 of a sample
+/// bag's powered approach).
+fn assert_same_plume_answers(got: &[serde_json::Value], expected: &[serde_json::Value]) {
+    assert!(got.len() >= 7, "{} plume answers", got.len());
+    assert_eq!(got.len(), expected.len());
+    for (i, (g, e)) in got.iter().zip(expected).enumerate() {
+        if let Some(d) = first_difference(g, e, &format!("plume answer {i}"), &[]) {
+            panic!("{d}");
+        }
+    }
+}
+
 /// The messages on `topic` of a bag, as Foxglove's reader decodes them.
 fn replay_topic(bag: &Path, topic: &str) -> Vec<serde_json::Value> {
     interop::read_bag(bag, false)["topics"][topic]["messages"]
@@ -1129,13 +1141,7 @@ fn a_bag_played_with_its_clock_gets_the_replay_s_predictions() {
     assert_same_predictions(report["predictions"].as_array().unwrap(), &expected);
     // The plume path: the node's answers to the thrust are the replay's, field for field.
     let plumes = report["plumes"].as_array().unwrap();
-    assert_eq!(plumes.len(), expected_plumes.len());
-    assert!(plumes.len() >= 7, "{} plume answers", plumes.len());
-    for (i, (g, e)) in plumes.iter().zip(&expected_plumes).enumerate() {
-        if let Some(d) = first_difference(g, e, &format!("plume answer {i}"), &[]) {
-            panic!("{d}");
-        }
-    }
+    assert_same_plume_answers(plumes, &expected_plumes);
     assert!(
         !report["statuses"]
             .as_array()
@@ -1228,18 +1234,8 @@ fn a_parameter_set_mid_run_is_recorded_and_replayed() {
         133
     );
     let node_plumes = replay_topic(&rec, "/dust/plume");
-    assert!(
-        node_plumes.len() >= 7,
-        "{} plume answers",
-        node_plumes.len()
-    );
     let replayed_plumes = replay_topic(&dir.join("replay.mcap"), "/dust/plume");
-    assert_eq!(node_plumes.len(), replayed_plumes.len());
-    for (i, (g, e)) in node_plumes.iter().zip(&replayed_plumes).enumerate() {
-        if let Some(d) = first_difference(g, e, &format!("plume answer {i}"), &[]) {
-            panic!("{d}");
-        }
-    }
+    assert_same_plume_answers(&node_plumes, &replayed_plumes);
 }
 
 /// Bad thrusts through DDS: a sample bag whose thrust goes NaN, negative and above the lander's
@@ -1294,11 +1290,5 @@ fn bad_thrusts_are_refused_and_the_node_keeps_answering() {
         }
     }
     let plumes = report["plumes"].as_array().unwrap();
-    assert!(plumes.len() >= 7, "{} plume answers", plumes.len());
-    assert_eq!(plumes.len(), expected_plumes.len());
-    for (i, (g, e)) in plumes.iter().zip(&expected_plumes).enumerate() {
-        if let Some(d) = first_difference(g, e, &format!("plume answer {i}"), &[]) {
-            panic!("{d}");
-        }
-    }
+    assert_same_plume_answers(plumes, &expected_plumes);
 }
