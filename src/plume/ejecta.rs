@@ -2,9 +2,11 @@
 //!
 //! Each eroding cell of the steady surface field emits, per size class of the soil, a parcel
 //! that carries that class's share of the cell's eroded mass (so the parcels carry all of it).
-//! A parcel is a number of identical spheres; it starts at rest at Metzger's mean lift height
-//! `1.5 D84` above the cell (the height the sublayer lifts the grains to,
-//! [`super::soil::Soil::lift_height_m`]) and moves under the drag of the gas
+//! A parcel is a number of identical spheres; it starts at rest at one of
+//! `ejecta.launch_heights` heights spread through the wall jet's boundary layer, from
+//! Metzger's mean lift height `1.5 D84` ([`super::soil::Soil::lift_height_m`]) up (the
+//! turbulent layer mixes the grains it lifts across its thickness; `docs/plume.md` says why
+//! and what starting all at the lift height gives), and moves under the drag of the gas
 //! ([`super::drag::drag_force_n`], Loth 2008, through the [`WallJet`]) and gravity. It leaves
 //! the gas where the grid of the wall jet ends (its outer radius); from there it flies
 //! ballistically in vacuum over a flat Moon until it lands. A parcel that falls back to the
@@ -247,10 +249,15 @@ pub struct GrainState {
     pub velocity_mps: Vec3,
 }
 
+/// The mass of a sphere of `diameter_m` and `density_kg_per_m3`, kg.
+pub fn sphere_mass_kg(diameter_m: f64, density_kg_per_m3: f64) -> f64 {
+    density_kg_per_m3 * std::f64::consts::PI / 6.0 * diameter_m.powi(3)
+}
+
 impl<F: GasField> Tracker<'_, F> {
     /// The grain's mass, kg.
     pub fn mass_kg(&self, diameter_m: f64) -> f64 {
-        self.grain_density_kg_per_m3 * std::f64::consts::PI / 6.0 * diameter_m.powi(3)
+        sphere_mass_kg(diameter_m, self.grain_density_kg_per_m3)
     }
 
     /// One exponential step of at most `dt_max` s (also bounded by `tau_fraction` of the
@@ -377,7 +384,7 @@ fn fly_one(cfg: &PlumeConfig, jet: &WallJet, parcel: &Parcel) -> Result<Flight, 
     };
     let (mut peak, mut vmax) = (s.position_m.z, 0.0f64);
     let mut steps = 0usize;
-    let lift = parcel.launch_m.z.max(1e-6);
+    let launch_z = parcel.launch_m.z.max(1e-6);
     let (escaped, truncated) = loop {
         let r = horizontal(&s.position_m);
         if r >= outer {
@@ -386,7 +393,7 @@ fn fly_one(cfg: &PlumeConfig, jet: &WallJet, parcel: &Parcel) -> Result<Flight, 
         if steps >= n.max_steps {
             break (true, true);
         }
-        let length = 0.02 * r.max(20.0 * s.position_m.z).max(50.0 * lift);
+        let length = 0.02 * r.max(20.0 * s.position_m.z).max(50.0 * launch_z);
         let (next, dt) = tracker.step(parcel.diameter_m, &s, f64::INFINITY, 0.5, length)?;
         steps += 1;
         if r <= n.capture_radius_m
@@ -583,9 +590,8 @@ impl Ejecta {
         let edges = cfg.ejecta.height_bands_m.clone();
         let mut grains = vec![0.0; edges.len() - 1];
         for x in f {
-            let m1 = cfg.soil.grain_density_kg_per_m3 * std::f64::consts::PI / 6.0
-                * x.parcel.diameter_m.powi(3);
-            let rate = x.parcel.mass_rate_kg_per_s / m1;
+            let rate = x.parcel.mass_rate_kg_per_s
+                / sphere_mass_kg(x.parcel.diameter_m, cfg.soil.grain_density_kg_per_m3);
             for (g, t) in grains.iter_mut().zip(&x.band_time_s) {
                 *g += rate * t;
             }
