@@ -37,6 +37,17 @@ pub struct DescendArgs {
     /// The eroded depth is integrated out to this distance from the point under the nozzle, m.
     #[arg(long, default_value_t = 100.0)]
     pub outer_m: f64,
+    /// Also blow the DEM bed of --landing through the descent, then land the disc on it (and
+    /// on the un-blown bed): the crater, the grains handed to the tracers, both touchdowns
+    /// (bed.csv, crater_profile.csv, handoffs.csv and figures).
+    #[arg(long)]
+    pub with_bed: bool,
+    /// Landing configuration whose bed and disc --with-bed uses.
+    #[arg(long, default_value = "config/paper_disc.yaml")]
+    pub landing: PathBuf,
+    /// Print descent.json on stdout too.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// Runs `descend`.
@@ -62,6 +73,13 @@ pub fn run(a: DescendArgs) -> Result<()> {
     let wall_s = t0.elapsed().as_secs_f64();
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create {}", a.out.display()))?;
+    let bed = if a.with_bed {
+        Some(super::descend_bed::run(
+            &cfg, &a.landing, &samples, &a.out, a.json,
+        )?)
+    } else {
+        None
+    };
     let band = cfg
         .descent
         .as_ref()
@@ -74,7 +92,7 @@ pub fn run(a: DescendArgs) -> Result<()> {
         .rev()
         .find(|s| s.thrust_n > 0.0)
         .map_or(0.0, |s| s.altitude_m);
-    let json = serde_json::json!({
+    let mut json = serde_json::json!({
         "lander": cfg.lander.name,
         "source": source,
         "start_altitude_m": first,
@@ -100,10 +118,18 @@ pub fn run(a: DescendArgs) -> Result<()> {
             .map(|(r, d)| serde_json::json!({"radius_m": r, "depth_m": d}))
             .collect::<Vec<_>>(),
     });
-    write_file(
-        &a.out.join("descent.json"),
-        &serde_json::to_string_pretty(&json)?,
-    )?;
+    if let (Some((_, keys)), Some(map)) = (&bed, json.as_object_mut()) {
+        if let Some(keys) = keys.as_object() {
+            for (k, v) in keys {
+                map.insert(k.clone(), v.clone());
+            }
+        }
+    }
+    let text = serde_json::to_string_pretty(&json)?;
+    write_file(&a.out.join("descent.json"), &text)?;
+    if a.json {
+        println!("{text}");
+    }
     let mut csv = String::from("time_s,altitude_m,erosion_rate_kg_per_s,eroded_mass_kg\n");
     for s in &e.steps {
         csv.push_str(&format!(

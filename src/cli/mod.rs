@@ -5,6 +5,7 @@ pub mod atlas;
 pub mod bench;
 pub mod calibrate;
 pub mod descend;
+pub mod descend_bed;
 #[cfg(feature = "node")]
 pub mod node;
 pub mod plume;

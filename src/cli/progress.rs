@@ -70,6 +70,21 @@ impl Bars {
                 }
                 eprintln!("settled bed cached at {}", path.display());
             }
+            Progress::Blowing {
+                done_s,
+                total_s,
+                awake,
+            } => {
+                let b = self
+                    .bed
+                    .get_or_insert_with(|| bar(1000, "plume on the bed"));
+                b.set_position((1000.0 * done_s / total_s.max(1e-9)) as u64);
+                b.set_message(format!("t={done_s:.3}s of {total_s:.3}s awake={awake}"));
+                if done_s >= total_s {
+                    b.finish_and_clear();
+                    self.bed = None;
+                }
+            }
             Progress::Landing {
                 time_s,
                 horizon_s,

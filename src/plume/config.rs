@@ -172,6 +172,50 @@ pub struct PlumeConfig {
     /// How the ejecta are followed.
     #[serde(default)]
     pub ejecta: super::ejecta::EjectaNumerics,
+    /// How the plume drives a DEM bed (`lunar-dust descend --with-bed`).
+    #[serde(default)]
+    pub bed: BedCoupling,
+}
+
+/// How the plume drives a DEM bed under the nozzle (`docs/plume.md`, "The plume on the DEM
+/// bed"): numerics and the bed's place, not physics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BedCoupling {
+    /// Nozzle-exit altitude from which the gas acts on the bed, m. None: the highest altitude
+    /// of the descent at which the gas could wake a grain of the bed (its force on an exposed
+    /// grain at rest above `wake_weight_fraction` of its weight); above it nothing moves.
+    pub start_altitude_m: Option<f64>,
+    /// The gas forces on the grains (and who is exposed) are recomputed this often, s.
+    pub force_update_s: f64,
+    /// The gas field (the plume and its wall jet) is rebuilt for the current altitude and
+    /// thrust this often, s.
+    pub field_update_s: f64,
+    /// The crater and the grain counts are sampled this often, s.
+    pub sample_s: f64,
+    /// Horizontal distance of the bed's centre from the point under the nozzle, m (along x).
+    pub offset_m: f64,
+    /// Grains higher than this above the undisturbed surface leave the DEM (to the tracers),
+    /// m. None: the bed's width.
+    pub ceiling_m: Option<f64>,
+    /// A sleeping grain is woken when the gas pushes it with more than this fraction of its
+    /// weight (below it, a grain resting in the bed cannot move: its pivot and friction
+    /// thresholds are a third of its weight and more).
+    pub wake_weight_fraction: f64,
+}
+
+impl Default for BedCoupling {
+    fn default() -> Self {
+        Self {
+            start_altitude_m: None,
+            force_update_s: 0.002,
+            field_update_s: 0.02,
+            sample_s: 0.02,
+            offset_m: 0.0,
+            ceiling_m: None,
+            wake_weight_fraction: 0.1,
+        }
+    }
 }
 
 fn lunar_gravity() -> f64 {
@@ -302,6 +346,24 @@ impl PlumeConfig {
         self.ejecta
             .check()
             .map_err(|(key, value, requirement)| bad(key, value, requirement))?;
+        let b = &self.bed;
+        if let Some(h) = b.start_altitude_m {
+            pos("bed.start_altitude_m", h)?;
+        }
+        pos("bed.force_update_s", b.force_update_s)?;
+        pos("bed.field_update_s", b.field_update_s)?;
+        pos("bed.sample_s", b.sample_s)?;
+        if let Some(c) = b.ceiling_m {
+            pos("bed.ceiling_m", c)?;
+        }
+        if !(b.offset_m.is_finite() && b.offset_m >= 0.0) {
+            return Err(bad(
+                "bed.offset_m".into(),
+                b.offset_m.to_string(),
+                "must be finite and >= 0",
+            ));
+        }
+        pos("bed.wake_weight_fraction", b.wake_weight_fraction)?;
         let n = &self.numerics;
         if n.radial_cells < 16 || n.sectors < 1 {
             return Err(bad(

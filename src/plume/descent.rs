@@ -350,3 +350,139 @@ pub fn descent_ejecta(steps: &[EjectaStep]) -> DescentEjecta {
         speed_by_diameter,
     }
 }
+
+/// A descent as a continuous profile through its samples: the nozzle-exit altitude linear
+/// between the samples' mid-times; the thrust and attitude of the sample whose step covers
+/// the instant (engine off outside them); after the last sample, free fall from its
+/// altitude and speed, down to the footpads' contact.
+#[derive(Debug, Clone)]
+pub struct DescentProfile {
+    samples: Vec<DescentSample>,
+    gravity_mps2: f64,
+    reference_above_footpads_m: f64,
+}
+
+impl DescentProfile {
+    /// The profile of `samples` (at least one, in time order) for the lander of `cfg`.
+    pub fn new(cfg: &PlumeConfig, samples: &[DescentSample]) -> Result<Self, SteadyError> {
+        if samples.is_empty() {
+            return Err(SteadyError::Input {
+                input: "samples",
+                value: 0.0,
+                requirement: "a descent needs at least one sample".into(),
+            });
+        }
+        if let Some(k) = samples.windows(2).position(|w| {
+            w[1].time_s.partial_cmp(&w[0].time_s) != Some(std::cmp::Ordering::Greater)
+        }) {
+            return Err(SteadyError::Input {
+                input: "samples.time_s",
+                value: samples[k + 1].time_s,
+                requirement: format!("must increase (sample {} after {})", k + 1, k),
+            });
+        }
+        Ok(Self {
+            samples: samples.to_vec(),
+            gravity_mps2: cfg.gravity_mps2,
+            reference_above_footpads_m: cfg.lander.reference_above_footpads_m,
+        })
+    }
+
+    /// When the last sample's step ends, s: the engine is off from there.
+    fn end_s(&self) -> f64 {
+        let last = self.samples[self.samples.len() - 1];
+        last.time_s + 0.5 * last.duration_s
+    }
+
+    /// The vertical speed between samples `k` and `k + 1` (or of the last step), m/s.
+    fn slope(&self, k: usize) -> f64 {
+        let s = &self.samples;
+        if s.len() < 2 {
+            return 0.0;
+        }
+        let k = k.min(s.len() - 2);
+        (s[k + 1].altitude_m - s[k].altitude_m) / (s[k + 1].time_s - s[k].time_s)
+    }
+
+    /// Nozzle-exit altitude at `time_s`, m, and its rate, m/s.
+    pub fn altitude_at(&self, time_s: f64) -> (f64, f64) {
+        let s = &self.samples;
+        let end = self.end_s();
+        if time_s >= end {
+            let last = s[s.len() - 1];
+            let v0 = self.slope(s.len());
+            let h0 = last.altitude_m + v0 * (end - last.time_s);
+            let t = time_s - end;
+            return (
+                h0 + v0 * t - 0.5 * self.gravity_mps2 * t * t,
+                v0 - self.gravity_mps2 * t,
+            );
+        }
+        let k = s
+            .partition_point(|x| x.time_s <= time_s)
+            .saturating_sub(1)
+            .min(s.len().saturating_sub(2));
+        let v = self.slope(k);
+        (s[k].altitude_m + v * (time_s - s[k].time_s), v)
+    }
+
+    /// The sample whose step covers `time_s` (None: the engine is off then).
+    pub fn sample_at(&self, time_s: f64) -> Option<&DescentSample> {
+        self.samples
+            .iter()
+            .find(|x| (time_s - x.time_s).abs() <= 0.5 * x.duration_s && x.thrust_n > 0.0)
+    }
+
+    /// Height of the footpads' soles at `time_s`, m.
+    pub fn footpad_height_m(&self, time_s: f64) -> f64 {
+        self.altitude_at(time_s).0 - self.reference_above_footpads_m
+    }
+
+    /// The first sample's time, s.
+    pub fn start_s(&self) -> f64 {
+        let first = self.samples[0];
+        first.time_s - 0.5 * first.duration_s
+    }
+
+    /// When the footpads touch the ground, s, and their vertical velocity then, m/s (< 0
+    /// falling): by bisection (to 1 us) on the first interval where their height crosses zero.
+    pub fn contact(&self) -> Result<(f64, f64), SteadyError> {
+        let h = |t: f64| self.footpad_height_m(t);
+        let mut lo = self.start_s();
+        if h(lo) <= 0.0 {
+            return Err(SteadyError::Input {
+                input: "altitude_m",
+                value: self.altitude_at(lo).0,
+                requirement: "the descent must start with the footpads above the ground".into(),
+            });
+        }
+        let step = self
+            .samples
+            .iter()
+            .map(|s| s.duration_s)
+            .fold(f64::INFINITY, f64::min)
+            .clamp(1e-3, 0.1);
+        let limit = self.end_s() + 100.0;
+        let mut hi = lo;
+        while h(hi) > 0.0 {
+            lo = hi;
+            hi += step;
+            if hi > limit {
+                return Err(SteadyError::Input {
+                    input: "altitude_m",
+                    value: self.altitude_at(hi).0,
+                    requirement: "the descent must reach the ground".into(),
+                });
+            }
+        }
+        while hi - lo > 1e-6 {
+            let mid = 0.5 * (lo + hi);
+            if h(mid) > 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Ok((hi, self.altitude_at(hi).1))
+    }
+}

@@ -365,24 +365,53 @@ pub fn fly(cfg: &PlumeConfig, jet: &WallJet, parcels: &[Parcel]) -> Result<Eject
 }
 
 fn fly_one(cfg: &PlumeConfig, jet: &WallJet, parcel: &Parcel) -> Result<Flight, SteadyError> {
+    let start = GrainState {
+        position_m: parcel.launch_m,
+        velocity_mps: Vec3::zeros(),
+    };
+    fly_from(cfg, jet, parcel, start, cfg.soil.grain_density_kg_per_m3)
+}
+
+/// The flight through `jet` of one grain of `diameter_m` and `density_kg_per_m3` from `start`
+/// (a grain a DEM bed hands over when it leaves its domain), followed as a parcel is: in the
+/// gas until it leaves the wall jet's grid or lands, then ballistically.
+pub fn fly_grain(
+    cfg: &PlumeConfig,
+    jet: &WallJet,
+    diameter_m: f64,
+    density_kg_per_m3: f64,
+    start: GrainState,
+) -> Result<Flight, SteadyError> {
+    let parcel = Parcel {
+        diameter_m,
+        mass_rate_kg_per_s: 0.0,
+        launch_m: start.position_m,
+    };
+    fly_from(cfg, jet, &parcel, start, density_kg_per_m3)
+}
+
+fn fly_from(
+    cfg: &PlumeConfig,
+    jet: &WallJet,
+    parcel: &Parcel,
+    start: GrainState,
+    density_kg_per_m3: f64,
+) -> Result<Flight, SteadyError> {
     let n = &cfg.ejecta;
     let edges = &n.height_bands_m;
     let tracker = Tracker {
         gas: jet,
         law: DragLaw::Loth2008,
         gravity_mps2: cfg.gravity_mps2,
-        grain_density_kg_per_m3: cfg.soil.grain_density_kg_per_m3,
+        grain_density_kg_per_m3: density_kg_per_m3,
         grain_temperature_k: n.grain_temperature_k,
     };
     let centre = jet.centre_m();
     let outer = jet.outer_radius_m();
     let horizontal = |p: &Vec3| (p.x - centre.x).hypot(p.y - centre.y);
     let mut band_time = vec![0.0; edges.len() - 1];
-    let mut s = GrainState {
-        position_m: parcel.launch_m,
-        velocity_mps: Vec3::zeros(),
-    };
-    let (mut peak, mut vmax) = (s.position_m.z, 0.0f64);
+    let mut s = start;
+    let (mut peak, mut vmax) = (s.position_m.z, s.velocity_mps.norm());
     let mut steps = 0usize;
     let launch_z = parcel.launch_m.z.max(1e-6);
     let (escaped, truncated) = loop {

@@ -2,6 +2,7 @@
 //! landing raises. The one entry point the command line, the ROS 2 node and the bag replay
 //! call, so that every front end gives the same answer; [`sweep`] runs a grid of them.
 
+pub mod blown;
 pub mod sweep;
 
 use std::sync::Arc;
@@ -140,6 +141,15 @@ pub struct Prediction {
 pub enum Progress {
     /// Bed loading or building.
     Bed(BedProgress),
+    /// The plume blowing the bed before a touchdown: the descent's time done and in all, s.
+    Blowing {
+        /// s.
+        done_s: f64,
+        /// s.
+        total_s: f64,
+        /// Grains awake now.
+        awake: usize,
+    },
     /// Simulated time of the landing and its horizon, s.
     Landing {
         /// s.
@@ -227,16 +237,25 @@ impl Predictor {
         cancel: Option<Arc<AtomicBool>>,
     ) -> Result<Prediction, PredictError> {
         let start = Instant::now();
+        touchdown.validate(&self.cfg.touchdown)?;
+        let world = self.bed_world(overrides)?;
+        self.predict_on(
+            world,
+            touchdown,
+            overrides,
+            progress,
+            cancel,
+            start,
+            f64::INFINITY,
+        )
+    }
+
+    /// The world a touchdown starts from: the settled bed, rims lowered to just above the
+    /// surface, the dust as `overrides` ask, every grain asleep until something touches it.
+    pub fn bed_world(&self, overrides: &Overrides) -> Result<World, PredictError> {
         let cfg = &self.cfg;
-        touchdown.validate(&cfg.touchdown)?;
         overrides.validate()?;
-        let mut dust = cfg.dust.clone();
-        if let Some(k) = overrides.dust_stiffness_n_per_m {
-            dust.normal_stiffness_n_per_m = k;
-            dust.tangential_stiffness_n_per_m = k;
-        }
-        // The landing world: the settled bed, rims lowered to just above the surface, the
-        // dust as asked, every grain asleep until something touches it, the disc awake.
+        let dust = self.dust(overrides);
         let mut world = World::from_checkpoint_bytes(
             &self.bed.checkpoint,
             Some(self.bed.fingerprint),
@@ -261,6 +280,39 @@ impl Predictor {
         if cfg.numerics.sleep.enabled {
             world.sleep_all();
         }
+        Ok(world)
+    }
+
+    /// The dust material of a prediction under `overrides`.
+    fn dust(&self, overrides: &Overrides) -> crate::dem::Material {
+        let mut dust = self.cfg.dust.clone();
+        if let Some(k) = overrides.dust_stiffness_n_per_m {
+            dust.normal_stiffness_n_per_m = k;
+            dust.tangential_stiffness_n_per_m = k;
+        }
+        dust
+    }
+
+    /// The touchdown of `touchdown` on `world` (a [`Predictor::bed_world`], or one prepared
+    /// from it, such as a bed the plume has blown): the disc is placed over the bed touching
+    /// its highest sphere whose top lies below `place_below_z_m` (grains still flying above
+    /// a blown bed do not hold it up), then the landing runs as [`Predictor::predict`] says.
+    /// `start` is when the prediction began (its wall time counts from there).
+    #[allow(clippy::too_many_arguments)]
+    pub fn predict_on(
+        &self,
+        mut world: World,
+        touchdown: &Touchdown,
+        overrides: &Overrides,
+        progress: &mut dyn FnMut(Progress),
+        cancel: Option<Arc<AtomicBool>>,
+        start: Instant,
+        place_below_z_m: f64,
+    ) -> Result<Prediction, PredictError> {
+        let cfg = &self.cfg;
+        touchdown.validate(&cfg.touchdown)?;
+        overrides.validate()?;
+        let dust = self.dust(overrides);
         let lander_mat = world.add_material(cfg.lander.material.clone())?;
         let w = self.bed.width_m;
         let start_xy = landing::start_xy(
@@ -276,6 +328,7 @@ impl Predictor {
             start_xy,
             touchdown.attitude(),
             touchdown.velocity_mps,
+            place_below_z_m,
         )?;
         world.prepare()?;
         if let Some(e) = world.step_estimate() {

@@ -64,8 +64,8 @@ pub fn start_xy(
 }
 
 /// Adds the disc to `world`: attitude `attitude` (disc frame → world), centre above
-/// `(x, y)` lowered until its lowest sphere just touches a grain (or the floor), velocity
-/// `velocity_mps`. Returns its id.
+/// `(x, y)` lowered until its lowest sphere just touches a grain whose top lies below
+/// `below_z_m` (or the floor), velocity `velocity_mps`. Returns its id.
 pub fn add_disc(
     world: &mut World,
     cfg: &LanderConfig,
@@ -73,6 +73,7 @@ pub fn add_disc(
     centre_xy: (f64, f64),
     attitude: UnitQuaternion<f64>,
     velocity_mps: Vec3,
+    below_z_m: f64,
 ) -> DemResult<BodyId> {
     let spheres = disc_spheres(cfg);
     let (clump, com) = ScaledClump::from_spheres(&spheres, cfg.material.density_kg_per_m3);
@@ -84,7 +85,7 @@ pub fn add_disc(
         let (x, y) = (centre_xy.0 + off.x, centre_xy.1 + off.y);
         // The floor.
         z_centre = z_centre.max(*r - off.z);
-        for k in kin {
+        for k in kin.iter().filter(|k| k.pos.z + k.radius < below_z_m) {
             let rho2 = (k.pos.x - x).powi(2) + (k.pos.y - y).powi(2);
             let reach = r + k.radius;
             if rho2 < reach * reach {

@@ -127,6 +127,19 @@ impl World {
         self.set_asleep_indices(&[b], asleep);
     }
 
+    /// Wakes the sleeping ones among `ids` (a load applied from outside, such as the gas on
+    /// an exposed grain, that the contacts cannot see).
+    pub fn wake(&mut self, ids: &[BodyId]) {
+        let idx: Vec<u32> = ids
+            .iter()
+            .map(|&id| self.index(id) as u32)
+            .filter(|&b| self.bodies.asleep[b as usize])
+            .collect();
+        if !idx.is_empty() {
+            self.set_asleep_indices(&idx, false);
+        }
+    }
+
     /// True if the body sleeps.
     pub fn is_asleep(&self, id: BodyId) -> bool {
         self.bodies.asleep[self.index(id)]

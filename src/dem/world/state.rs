@@ -223,6 +223,45 @@ impl World {
         Ok(())
     }
 
+    /// Sets the clock, s: a scenario that starts a new experiment on a prepared state (a bed
+    /// the plume has blown, handed to the touchdown) starts it at the time the unprepared
+    /// state would have, so that the two runs' clocks agree to the bit.
+    pub fn set_time_s(&mut self, time_s: f64) -> DemResult<()> {
+        crate::dem::error::require_finite("time_s", time_s)?;
+        self.time_s = time_s;
+        Ok(())
+    }
+
+    /// Takes a free body out of the simulation: it is put to sleep at rest and moved, with its
+    /// spheres, by `to_m - position` (a parking place far from everything else, so that it
+    /// touches nothing and nothing strikes it). Used when a grain leaves the domain and is
+    /// followed by something else (the plume's tracers); its mass stays in the world's arrays.
+    pub fn retire(&mut self, id: BodyId, to_m: Vec3) -> DemResult<()> {
+        require_finite_vec("to_m", &to_m)?;
+        let b = self.index(id);
+        if self.bodies.motion[b] != Motion::Free {
+            return Err(crate::dem::DemError::InvalidParameter {
+                name: format!("body[{}].motion", id.0),
+                value: f64::NAN,
+                requirement: "only a free body can be retired".into(),
+            });
+        }
+        // A sphere body's state lives in its kinematics record during a run: sync first.
+        if self.bodies.single[b] {
+            self.bodies.com[b] = self.spheres.kin[self.bodies.sphere_start[b] as usize].pos;
+        }
+        self.set_asleep_indices(&[b as u32], true);
+        let shift = to_m - self.bodies.com[b];
+        self.bodies.com[b] = to_m;
+        for s in self.bodies.spheres(b) {
+            self.spheres.kin[s].pos += shift;
+        }
+        self.set_applied_force(id, Vec3::zeros())?;
+        self.needs_rebuild = true;
+        self.kin_stale = true;
+        Ok(())
+    }
+
     /// Translational and rotational kinetic energy of the free bodies, J.
     pub fn kinetic_energy(&self) -> (f64, f64) {
         let bd = &self.bodies;

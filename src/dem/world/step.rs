@@ -29,6 +29,11 @@ impl World {
         let (pairs, walls) = self.lists.export_history();
         self.levels = LevelSet::new(&self.spheres.kin);
         self.lists.install_history(n, &self.levels, &pairs, &walls);
+        // The histories of sleeping pairs are back in the lists: the next rebuild must set them
+        // aside again, or it drops them (a body added to a world that has run).
+        if self.bodies.asleep.contains(&true) {
+            self.fell_asleep = true;
+        }
         let r_min = self
             .spheres
             .kin
