@@ -422,3 +422,75 @@ fn descend_writes_the_descent_s_erosion() {
     assert!(!o.status.success());
     assert!(stderr(&o).contains("small_bed.yaml"), "{}", stderr(&o));
 }
+
+/// `descend --with-bed` blows the DEM bed, lands the disc on it and on the un-blown bed, and
+/// writes the crater, both touchdowns, the hand-offs and their figures; a bad `bed` key is
+/// named before any bed is loaded.
+#[test]
+fn descend_with_bed_writes_the_crater_and_both_touchdowns() {
+    let dir = std::env::temp_dir().join(format!("lunar-dust-with-bed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let plume = dir.join("change4_bed.yaml");
+    let text = std::fs::read_to_string("config/plume_change4.yaml").unwrap();
+    std::fs::write(&plume, format!("{text}\nbed:\n  start_altitude_m: 0.9\n")).unwrap();
+    let out = dir.join("out");
+    let o = lunar_dust(&[
+        "descend",
+        "--config",
+        plume.to_str().unwrap(),
+        "--with-bed",
+        "--landing",
+        "tests/data/small_bed.yaml",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("stdout is the JSON");
+    assert!(v["crater_depth_m"].as_f64().unwrap() >= 0.0);
+    assert!(v["crater_radius_m"].as_f64().unwrap() >= 0.0);
+    for key in ["touchdown", "touchdown_unblown"] {
+        assert!(
+            v[key]["peak_levitated_count"].as_u64().unwrap() > 0,
+            "{key}"
+        );
+        assert!((v[key]["touchdown_speed_mps"].as_f64().unwrap() - 1.9).abs() < 1e-3);
+    }
+    let grains = v["grains"].as_u64().unwrap();
+    let samples = v["samples"].as_array().unwrap();
+    let last = samples.last().unwrap();
+    assert_eq!(
+        last["grains_in_bed"].as_u64().unwrap() + last["grains_handed_off"].as_u64().unwrap(),
+        grains
+    );
+    let csv = std::fs::read_to_string(out.join("bed.csv")).unwrap();
+    assert_eq!(csv.lines().count(), samples.len() + 1);
+    let csv = std::fs::read_to_string(out.join("handoffs.csv")).unwrap();
+    assert_eq!(
+        csv.lines().count() as u64,
+        v["grains_handed_off"].as_u64().unwrap() + 1
+    );
+    assert!(out.join("crater_profile.csv").exists());
+    #[cfg(feature = "plots")]
+    for png in ["crater_profile.png", "crater_depth.png", "touchdowns.png"] {
+        assert_eq!(
+            &std::fs::read(out.join(png)).unwrap()[..4],
+            b"\x89PNG",
+            "{png}"
+        );
+    }
+    // A bad coupling key is refused with its name, before the bed.
+    std::fs::write(&plume, format!("{text}\nbed:\n  force_update_s: 0\n")).unwrap();
+    let o = lunar_dust(&[
+        "descend",
+        "--config",
+        plume.to_str().unwrap(),
+        "--with-bed",
+        "--landing",
+        "tests/data/small_bed.yaml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("bed.force_update_s"), "{}", stderr(&o));
+}

@@ -271,24 +271,52 @@ pub fn run(a: DescendArgs) -> Result<()> {
         )
         .map_err(|e| anyhow::anyhow!("cloud.png: {e}"))?;
     }
-    println!(
+    // With --json the summary goes to stderr, so that stdout is the JSON alone.
+    let say = |line: String| {
+        if a.json {
+            eprintln!("{line}");
+        } else {
+            println!("{line}");
+        }
+    };
+    say(format!(
         "{} over {source}: {:.0} kg eroded from {:.1} m down to {:.2} m (nozzle exit); deepest {:.2} cm",
         cfg.lander.name,
         e.eroded_mass_kg,
         first,
         last,
         100.0 * max_depth
-    );
+    ));
     if let Some(angle) = whole.angle_median_deg {
-        println!("ejecta over the descent: median launch angle {angle:.2} deg");
+        say(format!(
+            "ejecta over the descent: median launch angle {angle:.2} deg"
+        ));
     }
     if let Some((lo, hi, d)) = band {
-        println!(
+        say(format!(
             "mean eroded depth {:.2} cm between {lo} and {hi} m",
             100.0 * d
-        );
+        ));
     }
-    println!("{} ({:.2} s)", a.out.display(), wall_s);
+    if let Some((b, _)) = &bed {
+        say(format!(
+            "on the bed: crater {:.2} cm deep, {:.2} m in radius{}; {} of {} grains blown out; touchdown peak {} grains (un-blown {}), cloud top {:.1} mm ({:.1})",
+            100.0 * b.crater_depth_m,
+            b.crater_radius_m,
+            if b.crater_reaches_edge {
+                " (the bed's edge)"
+            } else {
+                ""
+            },
+            b.grains_handed_off,
+            b.grains,
+            b.touchdown.peak_levitated_count,
+            b.touchdown_unblown.peak_levitated_count,
+            1e3 * b.touchdown.cloud_top_at_peak_m,
+            1e3 * b.touchdown_unblown.cloud_top_at_peak_m
+        ));
+    }
+    say(format!("{} ({:.2} s)", a.out.display(), wall_s));
     Ok(())
 }
 
