@@ -7,13 +7,13 @@ mod common;
 use lunar_dust::config::LandingConfig;
 use lunar_dust::dem::{BodyInit, Motion, ScaledClump, Vec3, Wall, World, WorldParams};
 use lunar_dust::plume::config::{CHANGE4_YAML, PlumeConfig};
-use lunar_dust::plume::descent::{ConstantSpeedDescent, DescentProfile, DescentSample};
+use lunar_dust::plume::descent::{ConstantSpeedDescent, DescentSample};
 use lunar_dust::plume::drag::{DragLaw, Sphere, drag_force_n};
 use lunar_dust::plume::gas::{GasState, UniformGas};
-use lunar_dust::predict::blown::predict_blown;
+use lunar_dust::predict::blown::{blow_bed, predict_blown};
 use lunar_dust::predict::{Overrides, Predictor};
 use lunar_dust::scenario::plume_bed::{
-    BedFrame, BlowSettings, GasOnBed, SurfaceMap, apply_load, blow, volume_diameter_m,
+    BedFrame, GasOnBed, SurfaceMap, apply_load, volume_diameter_m,
 };
 
 const G: f64 = 1.62;
@@ -287,23 +287,8 @@ fn run_blow(
     cfg: &PlumeConfig,
     samples: &[DescentSample],
 ) -> lunar_dust::scenario::plume_bed::Blowing {
-    let lc = predictor.config();
-    let bed = predictor.bed();
-    let profile = DescentProfile::new(cfg, samples).unwrap();
-    let settings = BlowSettings {
-        cfg,
-        profile: &profile,
-        frame: BedFrame::new(
-            bed.width_m,
-            bed.surface_z_m,
-            cfg.bed.offset_m,
-            cfg.bed.ceiling_m.unwrap_or(bed.width_m),
-        ),
-        fine_diameter_m: 2.0 * lc.bed.fine.r1_max_m,
-        grain_density_kg_per_m3: lc.dust.density_kg_per_m3,
-    };
     let mut world = predictor.bed_world(&Overrides::default()).unwrap();
-    blow(&mut world, &settings, &mut |_, _, _| {}).unwrap()
+    blow_bed(predictor, &mut world, cfg, samples, &mut |_, _, _| {}).unwrap()
 }
 
 /// The crater under the nozzle deepens as the engine is cut lower and as the thrust rises.

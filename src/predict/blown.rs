@@ -109,6 +109,35 @@ fn median(mut v: Vec<f64>) -> Option<f64> {
     Some(v[v.len() / 2])
 }
 
+/// Blows `world`, a [`Predictor::bed_world`] of `predictor`, through the descent of `samples`
+/// under `cfg`: the bed centred `cfg.bed.offset_m` from the point under the nozzle, its domain's
+/// ceiling `cfg.bed.ceiling_m` (default: the bed's width), its fine grains the surface map's
+/// cell. `progress(done_s, total_s, awake)` as it goes.
+pub fn blow_bed(
+    predictor: &Predictor,
+    world: &mut crate::dem::World,
+    cfg: &PlumeConfig,
+    samples: &[DescentSample],
+    progress: &mut dyn FnMut(f64, f64, usize),
+) -> Result<Blowing, BlownError> {
+    let lc = predictor.config();
+    let bed = predictor.bed();
+    let profile = DescentProfile::new(cfg, samples)?;
+    let settings = BlowSettings {
+        cfg,
+        profile: &profile,
+        frame: BedFrame::new(
+            bed.width_m,
+            bed.surface_z_m,
+            cfg.bed.offset_m,
+            cfg.bed.ceiling_m.unwrap_or(bed.width_m),
+        ),
+        fine_diameter_m: 2.0 * lc.bed.fine.r1_max_m,
+        grain_density_kg_per_m3: lc.dust.density_kg_per_m3,
+    };
+    Ok(blow(world, &settings, progress)?)
+}
+
 /// Blows the predictor's bed through the descent of `samples` under `cfg`, lands the disc on
 /// it with the footpads' velocity at contact (vertical, the attitude of the last sample), and
 /// lands it on the un-blown bed alike.
@@ -119,24 +148,7 @@ pub fn predict_blown(
     progress: &mut dyn FnMut(Progress),
 ) -> Result<BlownPrediction, BlownError> {
     let start = Instant::now();
-    let lc = predictor.config();
-    let bed = predictor.bed();
     let overrides = Overrides::default();
-    let profile = DescentProfile::new(cfg, samples)?;
-    let fine_d = 2.0 * lc.bed.fine.r1_max_m;
-    let frame = BedFrame::new(
-        bed.width_m,
-        bed.surface_z_m,
-        cfg.bed.offset_m,
-        cfg.bed.ceiling_m.unwrap_or(bed.width_m),
-    );
-    let settings = BlowSettings {
-        cfg,
-        profile: &profile,
-        frame,
-        fine_diameter_m: fine_d,
-        grain_density_kg_per_m3: lc.dust.density_kg_per_m3,
-    };
     let mut world = predictor.bed_world(&overrides)?;
     let clock = world.time_s();
     // The highest grain top of the settled bed: the disc is placed on the blown bed below one
@@ -147,14 +159,21 @@ pub fn predict_blown(
         .iter()
         .map(|k| k.pos.z + k.radius)
         .fold(f64::NEG_INFINITY, f64::max);
+    let fine_d = 2.0 * predictor.config().bed.fine.r1_max_m;
     let t_blow = Instant::now();
-    let blowing: Blowing = blow(&mut world, &settings, &mut |done_s, total_s, awake| {
-        progress(Progress::Blowing {
-            done_s,
-            total_s,
-            awake,
-        })
-    })?;
+    let blowing = blow_bed(
+        predictor,
+        &mut world,
+        cfg,
+        samples,
+        &mut |done_s, total_s, awake| {
+            progress(Progress::Blowing {
+                done_s,
+                total_s,
+                awake,
+            })
+        },
+    )?;
     let blow_wall_s = t_blow.elapsed().as_secs_f64();
     // The touchdown starts on the blown bed, in the same world, at the settled bed's clock.
     world.set_time_s(clock).map_err(PredictError::from)?;
@@ -208,7 +227,7 @@ pub fn predict_blown(
         contact_speed_mps: -blowing.contact_velocity_mps,
         grains: blowing.grains,
         grains_handed_off: blowing.handoffs.len(),
-        bed_width_m: bed.width_m,
+        bed_width_m: predictor.bed().width_m,
         handoff_angle_median_deg: median(handoffs.iter().map(|h| h.launch_angle_deg).collect()),
         handoff_speed_median_mps: median(handoffs.iter().map(|h| h.launch_speed_mps).collect()),
         handoffs,
