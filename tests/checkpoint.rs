@@ -110,3 +110,43 @@ fn a_version_2_checkpoint_still_loads() {
     assert_eq!(w.spheres().collision_group.len(), w.sphere_count());
     w.run(10).unwrap();
 }
+
+/// A landing world saved with its grains asleep and loaded again lands the disc as the world
+/// itself does, to the bit: the histories of the sleeping contacts survive the round trip and
+/// the rebuild after it (they were dropped once, and the touchdown raised 338 grains at peak
+/// against 340).
+#[test]
+fn a_sleeping_bed_round_trips_through_a_checkpoint_to_the_same_touchdown() {
+    use lunar_dust::config::LandingConfig;
+    use lunar_dust::predict::{Overrides, Predictor};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/small_bed.yaml");
+    let predictor = Predictor::new(
+        LandingConfig::load(std::path::Path::new(path)).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap();
+    let o = Overrides::default();
+    let td = vertical_2mps();
+    let direct = predictor.predict(&td, &o, &mut |_| {}).unwrap();
+    let fp = predictor.bed().fingerprint;
+    let bytes = predictor
+        .bed_world(&o)
+        .unwrap()
+        .checkpoint_bytes(fp)
+        .unwrap();
+    let world = World::from_checkpoint_bytes(&bytes, Some(fp), "round trip").unwrap();
+    let again = predictor
+        .predict_on(
+            world,
+            &td,
+            &o,
+            &mut |_| {},
+            None,
+            std::time::Instant::now(),
+            f64::INFINITY,
+        )
+        .unwrap();
+    assert_eq!(again.levitated_count, direct.levitated_count);
+    assert_eq!(again.max_height_series_m, direct.max_height_series_m);
+    assert_eq!(again.lander_penetration_m, direct.lander_penetration_m);
+}
