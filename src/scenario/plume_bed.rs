@@ -697,7 +697,8 @@ pub fn blow(
             bd.motion[b] == Motion::Free && !retired[bd.id[b].0 as usize]
         })
     };
-    let gauge = CraterGauge::new(&map_of(world, &retired), &frame, 2.0 * d, 0.25 * d);
+    let undisturbed = map_of(world, &retired);
+    let gauge = CraterGauge::new(&undisturbed, &frame, 2.0 * d, 0.25 * d);
     let mut field: Option<(Plume, WallJet)> = None;
     let mut next_field = start_s;
     let mut next_sample = start_s;
@@ -744,7 +745,7 @@ pub fn blow(
             crater,
         )
     };
-    let mut crater = gauge.measure(&map_of(world, &retired));
+    let mut crater = gauge.measure(&undisturbed);
     while t < contact_s - 0.5 * dt {
         let engine = engine_at(s.profile, t);
         if t >= next_field - 0.5 * dt {
