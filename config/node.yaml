@@ -24,6 +24,7 @@ topics:
   markers: dust/markers             # visualization_msgs/msg/MarkerArray (RViz, Foxglove 3-D)
   thrust: lander/thrust             # geometry_msgs/msg/WrenchStamped (body frame; plume path)
   plume: dust/plume                 # lunar_dust_msgs/msg/PlumePrediction (plume path)
+  crater: dust/crater               # lunar_dust_msgs/msg/CraterPrediction (blown-bed path)
 thresholds:                         # re-predict when the input changed by more than these
   speed_mps: 0.1
   angle_deg: 2.0
@@ -55,3 +56,8 @@ plume_rate_hz: 1.0
 plume_thrust_frame_id: base_link
 plume_launch_sites: 4
 plume_launch_heights: 4
+# The blown-bed path (docs/plume.md, "The plume on the DEM bed"): each DEM touchdown lands on
+# the bed the descent so far has blown (plume_config's `bed` section), as if the engine were cut
+# at the newest thrust, and its crater goes on topics.crater. A DEM run is then minutes longer
+# (the blowing); atlas answers stay those of the un-blown bed.
+plume_with_bed: false

@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/DustPrediction.msg"
   "msg/PredictorStatus.msg"
   "msg/PlumePrediction.msg"
+  "msg/CraterPrediction.msg"
   "srv/Predict.srv"
   "action/PredictTouchdown.action"
   DEPENDENCIES std_msgs geometry_msgs action_msgs

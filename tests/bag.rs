@@ -1066,6 +1066,76 @@ fn a_recorded_descent_drives_the_plume_s_erosion() {
     );
 }
 
+/// The replay's blown-bed path over a sample bag (`plume_with_bed`): each DEM touchdown lands on
+/// the bed the descent so far has blown, as if the engine were cut at its newest thrust. Each
+/// crater the replay publishes names more of the descent than the one before; the first and the
+/// last are, field for field but wall time, what the library predicts for the instants they
+/// name (read from the bag by `bag::thrust`, not by the node's plume path), and the touchdown
+/// beside each (same header) is that bed's. The output bag decodes with Foxglove's reader.
+#[test]
+fn the_replay_lands_each_touchdown_on_the_bed_the_descent_has_blown() {
+    let config = Path::new("tests/data/node_tiny_bed.yaml");
+    let cfg = NodeConfig::load(config).unwrap();
+    let predictor = Predictor::new(
+        LandingConfig::load(&cfg.predictor_config).unwrap(),
+        &mut |_| {},
+    )
+    .unwrap();
+    let bag_path = Path::new("bags/descent-vertical-2mps.mcap");
+    let out = tmp("blown-replay.mcap");
+    let r = ReplayPlan::open(bag_path, &cfg, &[])
+        .unwrap()
+        .run(&out, &predictor, &mut |_| {})
+        .unwrap();
+    assert!(r.craters.len() >= 2, "{} craters", r.craters.len());
+    assert_eq!(r.craters.len(), r.rows.len(), "a crater for each touchdown");
+    for w in r.craters.windows(2) {
+        assert!(w[1].message.descent_instants > w[0].message.descent_instants);
+    }
+    for (c, row) in r.craters.iter().zip(&r.rows) {
+        assert_eq!(c.message.header, row.message.header);
+        assert!(
+            row.message.message.contains(&format!(
+                "on the bed blown by {} of the descent's thrust instants",
+                c.message.descent_instants
+            )),
+            "{}",
+            row.message.message
+        );
+    }
+    let decoded = interop::read_bag(&out, false);
+    let replayed: Vec<serde_json::Value> = decoded["topics"]["/dust/crater"]["messages"]
+        .as_array()
+        .expect("the crater topic, decoded")
+        .iter()
+        .map(|m| m["value"].clone())
+        .collect();
+    assert_eq!(replayed.len(), r.craters.len());
+    for k in [0, r.craters.len() - 1] {
+        let got = serde_json::to_value(&r.craters[k].message).unwrap();
+        let (crater, touchdown) = common::library_crater(bag_path, config, &got);
+        assert_eq!(
+            common::first_difference(&got, &crater, "crater", &["wall_time_s"]),
+            None
+        );
+        // Foxglove's reader decodes what the replay wrote.
+        assert_eq!(
+            common::first_difference(&replayed[k], &crater, "decoded", &["wall_time_s"]),
+            None
+        );
+        let m = &r.rows[k].message;
+        assert_eq!(m.max_height_m, touchdown["max_height_m"].as_f64().unwrap());
+        assert_eq!(
+            u64::from(m.peak_levitated_count),
+            touchdown["peak_levitated_count"].as_u64().unwrap()
+        );
+        assert_eq!(
+            m.cloud_top_at_peak_m,
+            touchdown["cloud_top_at_peak_m"].as_f64().unwrap()
+        );
+    }
+}
+
 /// The replay's plume path over a sample bag: with a plume configuration the node's rules
 /// answer the recorded thrust once a second during the powered descent, each answer the plume's
 /// steady state (computed here directly) at that instant's thrust and altitude; after the cut

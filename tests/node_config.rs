@@ -26,6 +26,13 @@ fn node_config_is_validated_and_ros_environment_is_honoured() {
     assert!(err("frame_id: /surface\n").contains("frame_id"));
     let e = err("input: { accepted_frames: [sim_ground, \"lander base\"] }\n");
     assert!(e.contains("input.accepted_frames[1]"), "{e}");
+    // The blown-bed path needs the gas that blows the bed.
+    let e = err("plume_with_bed: true\n");
+    assert!(
+        e.contains("plume_with_bed") && e.contains("plume_config"),
+        "{e}"
+    );
+    assert!(err("topics: { crater: dust//crater }\n").contains("topics.crater"));
     // The shipped file spells out the defaults of the new keys.
     assert_eq!(shipped.topics.status, "dust/status");
     assert_eq!(shipped.frame_id, "surface");
@@ -56,6 +63,7 @@ fn node_config_is_validated_and_ros_environment_is_honoured() {
     c.resolve_topics(&ros).unwrap();
     assert_eq!(c.topics.velocity, "/lander_a/lander/velocity");
     assert_eq!(c.topics.prediction, "/lander_a/dust/prediction");
+    assert_eq!(c.topics.crater, "/lander_a/dust/crater");
     assert_eq!(c.topics.altitude, "/radar/range");
     assert_eq!(c.topics.diagnostics, "/diagnostics");
     let refused = |k: &str, v: serde_json::Value| {

@@ -976,45 +976,6 @@ fn cancel_latency_on_the_paper_bed() {
     stop_node(&mut node);
 }
 
-/// `a` and `b` equal field for field, but for the keys `skip`; NaN is `null` on one side
-/// (the peer's JSON) and `"NaN"` on the other (the bag reader's). The first difference found.
-fn first_difference(
-    a: &serde_json::Value,
-    b: &serde_json::Value,
-    path: &str,
-    skip: &[&str],
-) -> Option<String> {
-    use serde_json::Value as J;
-    let nan = |v: &J| v.is_null() || v.as_str() == Some("NaN");
-    match (a, b) {
-        (J::Object(x), J::Object(y)) => {
-            for (k, v) in x {
-                if skip.contains(&k.as_str()) {
-                    continue;
-                }
-                let w = y.get(k).unwrap_or(&J::Null);
-                if let Some(d) = first_difference(v, w, &format!("{path}.{k}"), skip) {
-                    return Some(d);
-                }
-            }
-            None
-        }
-        (J::Array(x), J::Array(y)) => {
-            if x.len() != y.len() {
-                return Some(format!("{path}: {} against {} items", x.len(), y.len()));
-            }
-            x.iter()
-                .zip(y)
-                .enumerate()
-                .find_map(|(i, (v, w))| first_difference(v, w, &format!("{path}[{i}]"), skip))
-        }
-        _ if nan(a) && nan(b) => None,
-        (J::Number(x), J::Number(y)) if x.as_f64() == y.as_f64() => None,
-        _ if a == b => None,
-        _ => Some(format!("{path}: {a} against {b}")),
-    }
-}
-
 /// What `lunar-dust replay` writes on `/dust/prediction` for `bag` with the node
 /// configuration `config` (decoded by Foxglove's MCAP reader), written under `dir`.
 fn replay_predictions(bag: &Path, config: &str, dir: &Path) -> Vec<serde_json::Value> {
@@ -1039,7 +1000,7 @@ fn assert_same_plume_answers(got: &[serde_json::Value], expected: &[serde_json::
     assert!(got.len() >= 7, "{} plume answers", got.len());
     assert_eq!(got.len(), expected.len());
     for (i, (g, e)) in got.iter().zip(expected).enumerate() {
-        if let Some(d) = first_difference(g, e, &format!("plume answer {i}"), &[]) {
+        if let Some(d) = common::first_difference(g, e, &format!("plume answer {i}"), &[]) {
             panic!("{d}");
         }
     }
@@ -1097,7 +1058,9 @@ fn assert_same_predictions(got: &[serde_json::Value], expected: &[serde_json::Va
         stamps(expected)
     );
     for (i, (g, e)) in got.iter().zip(expected).enumerate() {
-        if let Some(d) = first_difference(g, e, &format!("prediction {i}"), &["wall_time_s"]) {
+        if let Some(d) =
+            common::first_difference(g, e, &format!("prediction {i}"), &["wall_time_s"])
+        {
             panic!("{d}");
         }
     }
@@ -1285,10 +1248,68 @@ fn bad_thrusts_are_refused_and_the_node_keeps_answering() {
             "{}",
             g["message"]
         );
-        if let Some(d) = first_difference(g, e, &format!("status {i}"), &[]) {
+        if let Some(d) = common::first_difference(g, e, &format!("status {i}"), &[]) {
             panic!("{d}");
         }
     }
     let plumes = report["plumes"].as_array().unwrap();
     assert_same_plume_answers(plumes, &expected_plumes);
+}
+
+/// The blown-bed path end to end: a Cyclone DDS peer plays a sample bag with its clock to the
+/// node (`plume_with_bed`, no atlas: every due input goes to the DEM when it is free). Each
+/// crater the node publishes on `/dust/crater` is, field for field but wall time, what the
+/// library predicts for the thrust instants it names (read from the bag by `bag::thrust`), and
+/// the touchdown the node publishes beside it (same header) on `/dust/prediction` is that
+/// bed's.
+#[test]
+fn the_node_publishes_the_blown_bed_s_crater_beside_its_touchdown() {
+    if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
+        interop::ensure_cyclonedds();
+    }
+    if !netns::enter("the_node_publishes_the_blown_bed_s_crater_beside_its_touchdown") {
+        return;
+    }
+    let bag = "bags/descent-vertical-2mps.mcap";
+    let config = "tests/data/node_tiny_bed.yaml";
+    let domain = netns::domain();
+    let mut node = start_node_with(config, domain, &["-p", "use_sim_time:=true"]);
+    // The clock goes on long enough after the bag for the last run to end.
+    let report = player_report(start_player(domain, bag, 20.0));
+    stop_node(&mut node);
+    let craters = report["craters"].as_array().unwrap();
+    let predictions = report["predictions"].as_array().unwrap();
+    assert!(
+        !craters.is_empty(),
+        "no crater; statuses {:?}",
+        report["statuses"]
+    );
+    for (k, c) in craters.iter().enumerate() {
+        let beside = predictions
+            .iter()
+            .find(|p| p["header"] == c["header"])
+            .unwrap_or_else(|| panic!("no touchdown beside crater {k}"));
+        let n = c["descent_instants"].as_u64().unwrap();
+        assert!(
+            beside["message"].as_str().unwrap().contains(&format!(
+                "on the bed blown by {n} of the descent's thrust instants"
+            )),
+            "{}",
+            beside["message"]
+        );
+        if k == 0 || k + 1 == craters.len() {
+            let (expected, touchdown) =
+                common::library_crater(Path::new(bag), Path::new(config), c);
+            if let Some(d) =
+                common::first_difference(c, &expected, &format!("crater {k}"), &["wall_time_s"])
+            {
+                panic!("{d}");
+            }
+            if let Some(d) =
+                common::first_difference(&touchdown, beside, &format!("touchdown {k}"), &[])
+            {
+                panic!("{d}");
+            }
+        }
+    }
 }

@@ -121,11 +121,12 @@ impl Decoder<'_> {
 }
 
 /// The messages of `lunar_dust_msgs`.
-const OURS: [&str; 4] = [
+const OURS: [&str; 5] = [
     "DustPrediction",
     "HeightHistogram",
     "PredictorStatus",
     "PlumePrediction",
+    "CraterPrediction",
 ];
 
 fn definitions() -> HashMap<String, Vec<Field>> {
@@ -274,6 +275,48 @@ fn lunar_dust_messages_match_their_msg_files() {
             grains_per_height_band: vec![1e14, 2e13],
         },
         "lunar_dust_msgs/PlumePrediction",
+    );
+    round_trip(
+        &CraterPrediction {
+            header: header(),
+            touchdown_velocity: Vector3 {
+                x: 0.0,
+                y: 0.0,
+                z: -2.0,
+            },
+            attitude: Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+                w: 1.0,
+            },
+            descent_instants: 133,
+            start_altitude_m: 8.3,
+            contact_time_s: 7.3,
+            blown_time_s: 6.6,
+            contact_speed_mps: 2.0,
+            crater_depth_m: 0.0074,
+            crater_centre_depth_m: 0.002,
+            crater_radius_m: 0.12,
+            crater_reaches_edge: true,
+            bed_width_m: 0.3,
+            grains_total: 5177,
+            grains_handed_off: 619,
+            handoff_angle_median_deg: 12.8,
+            handoff_speed_median_mps: 0.72,
+            time_s: vec![0.0, 0.02],
+            nozzle_altitude_m: vec![2.0, 1.96],
+            crater_depth_series_m: vec![0.0, 1e-4],
+            crater_radius_series_m: vec![0.0, 0.01],
+            grains_handed_off_series: vec![0, 3],
+            ring_radius_m: vec![0.005, 0.015, 0.025],
+            crater_profile_m: vec![0.002, 0.005, 0.0074],
+            peak_levitated_count_unblown: 1753,
+            max_height_m_unblown: 0.4,
+            cloud_top_at_peak_m_unblown: 0.0612,
+            wall_time_s: 600.0,
+        },
+        "lunar_dust_msgs/CraterPrediction",
     );
 }
 

@@ -15,7 +15,8 @@ use std::time::Instant;
 use super::read::{Bag, Topic};
 use super::write::{BagWriter, OfferedQos, TopicId};
 use super::{BagError, cdr, ns_from_s, s_from_ns};
-use crate::predict::{Overrides, Prediction, Predictor};
+use crate::predict::{Prediction, Predictor};
+use crate::ros::blown::{DemAnswer, DemJob};
 use crate::ros::config::{NodeConfig, TouchdownModel};
 use crate::ros::definitions as defs;
 use crate::ros::gate::{
@@ -23,8 +24,8 @@ use crate::ros::gate::{
 };
 use crate::ros::input::Candidate;
 use crate::ros::msgs::{
-    DustPrediction, ParameterEvent, PlumePrediction, PredictorStatus, QuaternionStamped,
-    TwistStamped, WrenchStamped,
+    CraterPrediction, DustPrediction, ParameterEvent, PlumePrediction, PredictorStatus,
+    QuaternionStamped, TwistStamped, WrenchStamped,
 };
 use crate::ros::plume::{PlumeEvent, PlumeSolver, PlumeTrack, load_plume_path, plume_failure};
 
@@ -99,6 +100,15 @@ pub struct PlumeRow {
     pub message: PlumePrediction,
 }
 
+/// One crater the replay published (the blown-bed path), beside the touchdown of its header.
+#[derive(Clone, Debug)]
+pub struct CraterRow {
+    /// When, s after the bag's first message.
+    pub bag_time_s: f64,
+    /// The message as published.
+    pub message: CraterPrediction,
+}
+
 /// What a replay did.
 #[derive(Clone, Debug)]
 pub struct ReplayReport {
@@ -116,6 +126,8 @@ pub struct ReplayReport {
     pub statuses: Vec<StatusRow>,
     /// Plume-topic messages, in order (empty without a plume path).
     pub plumes: Vec<PlumeRow>,
+    /// Crater-topic messages, in order (empty without a blown-bed path).
+    pub craters: Vec<CraterRow>,
     /// Inputs refused by the node's rules (published or not).
     pub rejected_inputs: u64,
     /// Where a damaged bag stopped being readable.
@@ -150,6 +162,8 @@ struct Writes<'a> {
     statuses: &'a mut Vec<StatusRow>,
     plume_id: Option<TopicId>,
     plumes: &'a mut Vec<PlumeRow>,
+    crater_id: Option<TopicId>,
+    craters: &'a mut Vec<CraterRow>,
 }
 
 impl Writes<'_> {
@@ -176,6 +190,34 @@ impl Writes<'_> {
             }
             Err(status) => self.status(status, t_s),
         }
+    }
+
+    /// Writes what a finished DEM job publishes at `t_s`: [`Writes::outcome`], then its crater.
+    fn answer(
+        &mut self,
+        job: &DemJob,
+        result: Result<DemAnswer, String>,
+        t_s: f64,
+    ) -> Result<(), BagError> {
+        let (prediction, crater) = match result {
+            Ok(a) => (Ok(a.prediction), a.crater),
+            Err(e) => (Err(e), None),
+        };
+        self.outcome(
+            &job.candidate,
+            &Outcome::dem(prediction, job.note.clone()),
+            t_s,
+        )?;
+        if let Some(c) = crater {
+            if let Some(id) = self.crater_id {
+                self.out.write_msg(id, ns_from_s(t_s), &c)?;
+            }
+            self.craters.push(CraterRow {
+                bag_time_s: t_s - self.t0_s,
+                message: c,
+            });
+        }
+        Ok(())
     }
 
     /// Writes what the plume path gave for the instant at `t_s`: its answer (computed now, in
@@ -218,8 +260,8 @@ impl Writes<'_> {
 
 /// A DEM run of the modelled worker.
 struct DemRun {
-    job: (Candidate, String),
-    result: Result<Prediction, String>,
+    job: DemJob,
+    result: Result<DemAnswer, String>,
     done_s: f64,
 }
 
@@ -228,14 +270,16 @@ struct DemRun {
 #[derive(Default)]
 struct DemModel {
     running: Option<DemRun>,
-    pending: Option<(Candidate, String)>,
+    pending: Option<DemJob>,
+    /// The blown-bed path's plume (None: none).
+    bed_plume: Option<crate::plume::config::PlumeConfig>,
 }
 
 impl DemModel {
     #[allow(clippy::too_many_arguments)]
     fn submit(
         &mut self,
-        job: (Candidate, String),
+        job: DemJob,
         now_s: f64,
         predictor: &Predictor,
         options: &ReplayOptions,
@@ -255,7 +299,7 @@ impl DemModel {
     #[allow(clippy::too_many_arguments)]
     fn start(
         &mut self,
-        job: (Candidate, String),
+        job: DemJob,
         now_s: f64,
         predictor: &Predictor,
         options: &ReplayOptions,
@@ -263,7 +307,10 @@ impl DemModel {
         progress: &mut dyn FnMut(ReplayProgress),
         writes: &mut Writes,
     ) -> Result<(), BagError> {
-        writes.status(predicting_message(&job.0, &job.1, writes.frame_id), now_s)?;
+        writes.status(
+            predicting_message(&job.candidate, &job.note, writes.frame_id),
+            now_s,
+        )?;
         if let Some(d) = options.dem_duration_s {
             if now_s + d > t_end_s {
                 // The node would not finish it within the recording: nothing to run.
@@ -279,9 +326,12 @@ impl DemModel {
             bag_time_s: now_s - writes.t0_s,
         });
         let t = Instant::now();
-        let result = predictor
-            .predict(&job.0.touchdown, &Overrides::default(), &mut |_| {})
-            .map_err(|e| e.to_string());
+        let result = job.run(
+            predictor,
+            self.bed_plume.as_ref(),
+            writes.frame_id,
+            &mut |_| {},
+        );
         let d = options
             .dem_duration_s
             .unwrap_or_else(|| t.elapsed().as_secs_f64());
@@ -544,7 +594,23 @@ impl ReplayPlan {
             None => None,
         };
         let t_end_s = s_from_ns(t_end_ns);
-        let mut dem = DemModel::default();
+        let mut dem = DemModel {
+            bed_plume: plume
+                .as_ref()
+                .filter(|_| cfg.plume_with_bed)
+                .map(|(track, _)| track.config().clone()),
+            ..DemModel::default()
+        };
+        let crater_id = if cfg.plume_with_bed {
+            Some(out.add_topic(
+                &cfg.topics.crater,
+                defs::CRATER_PREDICTION,
+                OfferedQos::LATCHED,
+            )?)
+        } else {
+            None
+        };
+        let mut craters = Vec::new();
         let mut writes = Writes {
             out: &mut out,
             frame_id: &cfg.frame_id,
@@ -559,13 +625,18 @@ impl ReplayPlan {
             statuses: &mut statuses,
             plume_id,
             plumes: &mut plumes,
+            crater_id,
+            craters: &mut craters,
         };
         let mut run_due = |gate: &mut Gate,
+                           track: Option<&PlumeTrack>,
                            until_s: f64,
                            refine_with_dem: bool,
                            writes: &mut Writes,
                            progress: &mut dyn FnMut(ReplayProgress)|
          -> Result<(), BagError> {
+            // The blown-bed path's descent so far (None without one).
+            let descent = || track.and_then(PlumeTrack::descent);
             loop {
                 let due = gate.due_s().filter(|&d| d <= until_s);
                 let done = dem
@@ -579,9 +650,9 @@ impl ReplayPlan {
                     (due, Some(t)) if due.is_none_or(|d| t <= d) => {
                         let r = dem.running.take().expect("running");
                         if r.done_s <= t_end_s
-                            && !(atlas.is_some() && gate.superseded(&r.job.0.touchdown))
+                            && !(atlas.is_some() && gate.superseded(&r.job.candidate.touchdown))
                         {
-                            writes.outcome(&r.job.0, &Outcome::dem(r.result, r.job.1), t)?;
+                            writes.answer(&r.job, r.result, t)?;
                         }
                         if let Some(job) = dem.pending.take() {
                             dem.start(job, t, predictor, &self.options, t_end_s, progress, writes)?;
@@ -596,7 +667,7 @@ impl ReplayPlan {
                                 writes.outcome(&job, &outcome, d)?;
                                 if refine_with_dem {
                                     dem.submit(
-                                        (job, "refined by the DEM".into()),
+                                        DemJob::new(job, "refined by the DEM", descent()),
                                         d,
                                         predictor,
                                         &self.options,
@@ -613,14 +684,21 @@ impl ReplayPlan {
                                     Some(Err(why)) => format!("{why}: answered by the DEM"),
                                     _ => String::new(),
                                 };
-                                writes.status(predicting_message(&job, &note, &cfg.frame_id), d)?;
+                                let job = DemJob::new(job, &note, descent());
+                                writes.status(
+                                    predicting_message(&job.candidate, &job.note, &cfg.frame_id),
+                                    d,
+                                )?;
                                 progress(ReplayProgress::Predicting {
                                     bag_time_s: d - writes.t0_s,
                                 });
-                                let result = predictor
-                                    .predict(&job.touchdown, &Overrides::default(), &mut |_| {})
-                                    .map_err(|e| e.to_string());
-                                writes.outcome(&job, &Outcome::dem(result, note), d)?;
+                                let result = job.run(
+                                    predictor,
+                                    dem.bed_plume.as_ref(),
+                                    &cfg.frame_id,
+                                    &mut |_| {},
+                                );
+                                writes.answer(&job, result, d)?;
                             }
                         }
                     }
@@ -648,6 +726,7 @@ impl ReplayPlan {
                 instant_ns = Some(m.log_time_ns);
                 run_due(
                     &mut gate,
+                    plume.as_ref().map(|p| &p.0),
                     now_s,
                     live.refine_with_dem,
                     &mut writes,
@@ -734,6 +813,7 @@ impl ReplayPlan {
         // What was still pending when the bag ended starts when the node would have run it.
         run_due(
             &mut gate,
+            plume.as_ref().map(|p| &p.0),
             f64::INFINITY,
             live.refine_with_dem,
             &mut writes,
@@ -757,6 +837,7 @@ impl ReplayPlan {
             rows,
             statuses,
             plumes,
+            craters,
             rejected_inputs: gate.rejected(),
             damage: self.bag.damage.clone(),
             bag_duration_s: s_from_ns(t_end_ns.saturating_sub(t0_ns)),
@@ -878,11 +959,27 @@ impl ReplayReport {
                 })
             })
             .collect();
+        let craters: Vec<_> = self
+            .craters
+            .iter()
+            .map(|r| {
+                let m = &r.message;
+                serde_json::json!({
+                    "bag_time_s": r.bag_time_s,
+                    "descent_instants": m.descent_instants,
+                    "crater_depth_m": m.crater_depth_m,
+                    "crater_radius_m": m.crater_radius_m,
+                    "grains_handed_off": m.grains_handed_off,
+                    "peak_levitated_count_unblown": m.peak_levitated_count_unblown,
+                })
+            })
+            .collect();
         serde_json::json!({
             "input": self.input,
             "output": self.output,
             "predictions": self.predictions().count(),
             "plumes": plumes,
+            "craters": craters,
             "statuses": statuses,
             "rejected_inputs": self.rejected_inputs,
             "damage": self.damage,

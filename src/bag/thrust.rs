@@ -8,7 +8,7 @@ use super::read::Bag;
 use super::replay::check_topic;
 use super::{BagError, cdr, decode_range, s_from_ns};
 use crate::plume::config::PlumeConfig;
-use crate::plume::descent::DescentSample;
+use crate::plume::descent::{DescentInstant, DescentSample, held_samples};
 use crate::plume::steady::PlumeInput;
 use crate::ros::definitions as defs;
 use crate::ros::msgs::{QuaternionStamped, WrenchStamped};
@@ -71,8 +71,8 @@ pub fn descent_samples(
         ))
     };
     let (mut height, mut q) = (None, UnitQuaternion::identity());
-    // (log time, nozzle altitude, thrust, attitude) per instant with a thrust.
-    let mut raw: Vec<(u64, f64, f64, UnitQuaternion<f64>)> = Vec::new();
+    // One instant per log time with a thrust, on the node's clock (s since the epoch).
+    let mut raw: Vec<DescentInstant> = Vec::new();
     for instant in bag.messages.chunk_by(|a, b| a.log_time_ns == b.log_time_ns) {
         let mut thrust_n = None;
         for m in instant {
@@ -122,7 +122,12 @@ pub fn descent_samples(
             .validate(cfg)
             .map_err(|e| bad(&topics.thrust, t_ns, e.to_string()))?;
         }
-        raw.push((t_ns, altitude_m, thrust_n, q));
+        raw.push(DescentInstant {
+            time_s: s_from_ns(t_ns),
+            altitude_m,
+            thrust_n,
+            attitude: q,
+        });
     }
     if raw.is_empty() {
         return Err(BagError::Other(format!(
@@ -130,18 +135,5 @@ pub fn descent_samples(
             topics.thrust, topics.altitude
         )));
     }
-    let t0 = raw[0].0;
-    Ok(raw
-        .iter()
-        .enumerate()
-        .map(
-            |(k, &(t_ns, altitude_m, thrust_n, attitude))| DescentSample {
-                time_s: s_from_ns(t_ns - t0),
-                duration_s: raw.get(k + 1).map_or(0.0, |n| s_from_ns(n.0 - t_ns)),
-                altitude_m,
-                thrust_n,
-                attitude,
-            },
-        )
-        .collect())
+    Ok(held_samples(&raw))
 }

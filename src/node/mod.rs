@@ -23,7 +23,7 @@ use tokio::sync::mpsc;
 
 pub use dds::participant;
 use dds::{diagnostics_qos, input_qos, latched_qos, status_qos};
-use worker::{Job, Slot, WorkerEvent, WorkerState, spawn_worker};
+use worker::{Slot, WorkerEvent, WorkerState, spawn_worker};
 
 use crate::bag::record::Recorder;
 use crate::bag::s_from_ns;
@@ -31,6 +31,7 @@ use crate::bag::write::{OfferedQos, TopicId};
 use crate::config::LandingConfig;
 use crate::predict::PredictError;
 use crate::ros::args::RosArgs;
+use crate::ros::blown::DemJob;
 use crate::ros::config::{NodeConfig, ServiceMapping, split_topic};
 use crate::ros::definitions as defs;
 use crate::ros::diagnostics::{AtlasState, Diagnostics, InputTopic};
@@ -40,9 +41,9 @@ use crate::ros::gate::{
 use crate::ros::input::Candidate;
 use crate::ros::markers::cloud_markers;
 use crate::ros::msgs::{
-    Clock, DiagnosticArray, DustPrediction, Header, HeightHistogram, MarkerArray, PlumePrediction,
-    PredictRequest, PredictResponse, PredictorStatus, Quaternion, QuaternionStamped, Range,
-    TfMessage, Time, TwistStamped, WrenchStamped,
+    Clock, CraterPrediction, DiagnosticArray, DustPrediction, Header, HeightHistogram, MarkerArray,
+    PlumePrediction, PredictRequest, PredictResponse, PredictorStatus, Quaternion,
+    QuaternionStamped, Range, TfMessage, Time, TwistStamped, WrenchStamped,
 };
 use crate::ros::plume::{PlumeEvent, PlumeJob, load_plume_path, plume_failure};
 
@@ -91,6 +92,8 @@ struct Recording {
     parameters: TopicId,
     /// The plume path's thrust in and answers out (None: no plume path).
     plume: Option<(TopicId, TopicId)>,
+    /// The blown-bed path's craters out (None: no blown-bed path).
+    crater: Option<TopicId>,
 }
 
 impl Recording {
@@ -99,6 +102,7 @@ impl Recording {
         t: &crate::ros::config::Topics,
         tf_static: &str,
         with_plume: bool,
+        with_bed: bool,
     ) -> Result<Self> {
         let mut topics: Vec<(&str, &str, OfferedQos)> = vec![
             (&t.velocity, defs::TWIST_STAMPED, OfferedQos::DEFAULT),
@@ -124,6 +128,9 @@ impl Recording {
             topics.push((&t.thrust, defs::WRENCH_STAMPED, OfferedQos::DEFAULT));
             topics.push((&t.plume, defs::PLUME_PREDICTION, OfferedQos::LATCHED));
         }
+        if with_bed {
+            topics.push((&t.crater, defs::CRATER_PREDICTION, OfferedQos::LATCHED));
+        }
         let (rec, ids) = Recorder::start(path, &topics)
             .with_context(|| format!("recording to {}", path.display()))?;
         Ok(Recording {
@@ -139,6 +146,7 @@ impl Recording {
             tf_static: ids[8],
             parameters: ids[9],
             plume: with_plume.then(|| (ids[10], ids[11])),
+            crater: with_bed.then(|| ids[ids.len() - 1]),
         })
     }
 
@@ -286,7 +294,15 @@ pub async fn run_with(
     let tf_static_name = ros.resolve(crate::ros::tf::TF_STATIC, NODE_NAME)?;
     let plume_path = load_plume_path(&cfg).map_err(anyhow::Error::msg)?;
     let recording = record
-        .map(|p| Recording::start(p, &cfg.topics, &tf_static_name, plume_path.is_some()))
+        .map(|p| {
+            Recording::start(
+                p,
+                &cfg.topics,
+                &tf_static_name,
+                plume_path.is_some(),
+                cfg.plume_with_bed,
+            )
+        })
         .transpose()?;
     let context = Context::from_domain_participant(participant(domain, range)?)
         .context("creating the ROS 2 context")?;
@@ -364,6 +380,13 @@ pub async fn run_with(
             )
         }
         None => (None, None),
+    };
+    // The blown-bed path: the crater beside each DEM touchdown.
+    let crater_pub = if cfg.plume_with_bed {
+        let out = topic(&node, &t.crater, "lunar_dust_msgs", "CraterPrediction", &lq)?;
+        Some(node.create_publisher::<CraterPrediction>(&out, Some(lq.clone()))?)
+    } else {
+        None
     };
     let tf_topic = topic(&node, &tf_static_name, "tf2_msgs", "TFMessage", &lq)?;
     let tf_pub = node.create_publisher::<TfMessage>(&tf_topic, Some(lq.clone()))?;
@@ -512,7 +535,18 @@ pub async fn run_with(
         goal_tx,
     )?;
     let (ev_tx, mut ev_rx) = mpsc::unbounded_channel();
-    let worker = spawn_worker(landing, slot.clone(), ev_tx);
+    // The blown-bed path blows the bed with the plume path's gas.
+    let bed_plume = plume
+        .as_ref()
+        .filter(|_| cfg.plume_with_bed)
+        .map(|p| p.config().clone());
+    let worker = spawn_worker(
+        landing,
+        bed_plume,
+        cfg.frame_id.clone(),
+        slot.clone(),
+        ev_tx,
+    );
 
     // Publishes (and records) an answer on the prediction topic, its histogram, its markers
     // (every snapshot and the peak) and the frames with its attitude.
@@ -589,8 +623,19 @@ pub async fn run_with(
         message: message.into(),
         ..Default::default()
     };
+    // Publishes (and records) a blown bed's crater.
+    let publish_crater = |msg: CraterPrediction| {
+        if let (Some(r), Some(id)) = (&recording, recording.as_ref().and_then(|r| r.crater)) {
+            r.rec.record(id, now_ns(), &msg);
+        }
+        if let Some(p) = &crater_pub {
+            if let Err(e) = p.publish(msg) {
+                tracing::warn!("publishing a crater: {e:?}");
+            }
+        }
+    };
     // Hands a job to the DEM worker; a newer one replaces a pending one.
-    let to_dem = |job: Job| {
+    let to_dem = |job: DemJob| {
         let (lock, cv) = &*slot;
         lock.lock().unwrap_or_else(|e| e.into_inner()).job = Some(job);
         cv.notify_one();
@@ -638,6 +683,8 @@ pub async fn run_with(
     }
     macro_rules! start_due {
         ($now_ns:expr) => {
+            // The blown-bed path's descent so far (None without one).
+            let descent = || plume.as_ref().and_then(|p| p.descent());
             if let Some(c) = gate.start(s_from_ns($now_ns)) {
                 match atlas.as_ref().map(|a| a.answer(&c)) {
                     Some(Ok(outcome)) => {
@@ -653,16 +700,20 @@ pub async fn run_with(
                             Err(status) => publish_status(status),
                         }
                         if live.refine_with_dem {
-                            to_dem((c, "refined by the DEM".into()));
+                            to_dem(DemJob::new(c, "refined by the DEM", descent()));
                             in_flight = true;
                         }
                     }
                     Some(Err(why)) => {
-                        to_dem((c, format!("{why}: answered by the DEM")));
+                        to_dem(DemJob::new(
+                            c,
+                            &format!("{why}: answered by the DEM"),
+                            descent(),
+                        ));
                         in_flight = true;
                     }
                     None => {
-                        to_dem((c, String::new()));
+                        to_dem(DemJob::new(c, "", descent()));
                         in_flight = true;
                     }
                 }
@@ -843,15 +894,15 @@ pub async fn run_with(
                     tracing::info!("~/predict_touchdown: {status:?} after {wall:.2} s");
                     let _ = g.updates.send(action::GoalUpdate::Done(status, Box::new(r)));
                 }
-                WorkerEvent::Started((job, note)) => {
-                    publish_status(predicting_message(&job, &note, &cfg.frame_id));
+                WorkerEvent::Started(job) => {
+                    publish_status(predicting_message(&job.candidate, &job.note, &cfg.frame_id));
                 }
-                WorkerEvent::Done((job, note), r, wall) => {
+                WorkerEvent::Done(job, r, wall) => {
                     in_flight = false;
                     // A refinement is published only while its touchdown is still the latest.
-                    let superseded = atlas.is_some() && gate.superseded(&job.touchdown);
+                    let superseded = atlas.is_some() && gate.superseded(&job.candidate.touchdown);
                     match &*r {
-                        Ok(p) => {
+                        Ok(crate::ros::blown::DemAnswer { prediction: p, .. }) => {
                             diag.succeeded(DustPrediction::SOURCE_DEM, wall, !superseded, s_from_ns(now_ns()));
                             tracing::info!("DEM prediction: max height {:.3} m, peak {} grains, {:.1} s", p.max_height_m, p.peak_levitated_count, wall);
                         }
@@ -863,9 +914,17 @@ pub async fn run_with(
                     if superseded {
                         tracing::info!("DEM refinement superseded by a newer touchdown: not published");
                     } else {
-                        match outcome_messages(&job, &Outcome::dem(*r, note), &cfg.frame_id) {
+                        let (prediction, crater) = match *r {
+                            Ok(a) => (Ok(a.prediction), a.crater),
+                            Err(e) => (Err(e), None),
+                        };
+                        match outcome_messages(&job.candidate, &Outcome::dem(prediction, job.note), &cfg.frame_id) {
                             Ok((msg, hist)) => publish(msg, hist),
                             Err(status) => publish_status(status),
+                        }
+                        if let Some(c) = crater {
+                            tracing::info!("blown bed: crater {:.1} mm deep, {:.3} m in radius; grains handed off: {}", 1e3 * c.crater_depth_m, c.crater_radius_m, c.grains_handed_off);
+                            publish_crater(c);
                         }
                     }
                 }

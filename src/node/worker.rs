@@ -8,12 +8,14 @@ use std::time::Instant;
 use tokio::sync::mpsc;
 
 use crate::config::LandingConfig;
+use crate::plume::config::PlumeConfig;
 use crate::predict::{Overrides, Predictor};
+use crate::ros::blown::{DemAnswer, DemJob};
 pub(super) use crate::ros::diagnostics::WorkerState;
 use crate::ros::input::Candidate;
 
-/// A DEM job: the touchdown, and a note for its message (why the DEM answers).
-pub(super) type Job = (Candidate, String);
+/// A DEM job: the touchdown, a note for its message, and on the blown-bed path the descent.
+pub(super) type Job = DemJob;
 
 /// A what-if request of the `~/predict` service: answered to its caller, never published.
 pub(super) type WhatIf = (ros2_client::RmwRequestId, Candidate);
@@ -50,7 +52,7 @@ pub(super) enum WorkerEvent {
     State(WorkerState),
     /// A DEM run starts for this job.
     Started(Job),
-    Done(Job, Box<Result<crate::predict::Prediction, String>>, f64),
+    Done(Job, Box<Result<DemAnswer, String>>, f64),
     /// A what-if DEM run is done.
     WhatIfDone(WhatIf, Box<Result<crate::predict::Prediction, String>>, f64),
     /// An action goal's DEM run is done, failed or was cancelled.
@@ -61,8 +63,12 @@ pub(super) enum WorkerEvent {
     ),
 }
 
+/// Starts the worker over the landing `cfg`; with `bed_plume` (the blown-bed path), a job with
+/// a descent lands on the bed that plume has blown.
 pub(super) fn spawn_worker(
     cfg: LandingConfig,
+    bed_plume: Option<PlumeConfig>,
+    frame_id: String,
     slot: Arc<(Mutex<Slot>, Condvar)>,
     events: mpsc::UnboundedSender<WorkerEvent>,
 ) -> std::thread::JoinHandle<()> {
@@ -112,22 +118,19 @@ pub(super) fn spawn_worker(
                 continue;
             }
             let _ = events.send(WorkerEvent::State(WorkerState::Predicting));
-            let touchdown = match &work {
+            let t = Instant::now();
+            let _ = events.send(match work {
                 Work::Job(job) => {
                     let _ = events.send(WorkerEvent::Started(job.clone()));
-                    job.0.touchdown
+                    let r = job.run(&predictor, bed_plume.as_ref(), &frame_id, &mut |_| {});
+                    WorkerEvent::Done(job, Box::new(r), t.elapsed().as_secs_f64())
                 }
-                Work::WhatIf((_, c)) => c.touchdown,
-                Work::Goal(_) => unreachable!("goals are run above"),
-            };
-            let t = Instant::now();
-            let r = predictor
-                .predict(&touchdown, &Overrides::default(), &mut |_| {})
-                .map_err(|e| e.to_string());
-            let wall = t.elapsed().as_secs_f64();
-            let _ = events.send(match work {
-                Work::Job(job) => WorkerEvent::Done(job, Box::new(r), wall),
-                Work::WhatIf(w) => WorkerEvent::WhatIfDone(w, Box::new(r), wall),
+                Work::WhatIf(w) => {
+                    let r = predictor
+                        .predict(&w.1.touchdown, &Overrides::default(), &mut |_| {})
+                        .map_err(|e| e.to_string());
+                    WorkerEvent::WhatIfDone(w, Box::new(r), t.elapsed().as_secs_f64())
+                }
                 Work::Goal(_) => unreachable!("goals are run above"),
             });
             let _ = events.send(WorkerEvent::State(WorkerState::Idle));

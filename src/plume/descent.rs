@@ -88,6 +88,40 @@ pub struct DescentSample {
     pub attitude: UnitQuaternion<f64>,
 }
 
+/// One instant of a recorded descent as it arrived: when (s, on any clock), the nozzle-exit
+/// altitude, the thrust and the attitude.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DescentInstant {
+    /// When, s.
+    pub time_s: f64,
+    /// Nozzle-exit altitude, m.
+    pub altitude_m: f64,
+    /// Thrust, N (zero: the engine is off).
+    pub thrust_n: f64,
+    /// The lander's attitude, body to surface frame.
+    pub attitude: UnitQuaternion<f64>,
+}
+
+/// The samples of recorded `instants` (in time order): each held until the next, the last for
+/// no time, times counted from the first. The bag's descent and the node's are both built
+/// here, so a descent gives the same samples whichever way it arrives.
+pub fn held_samples(instants: &[DescentInstant]) -> Vec<DescentSample> {
+    let Some(t0) = instants.first().map(|i| i.time_s) else {
+        return Vec::new();
+    };
+    instants
+        .iter()
+        .enumerate()
+        .map(|(k, i)| DescentSample {
+            time_s: i.time_s - t0,
+            duration_s: instants.get(k + 1).map_or(0.0, |n| n.time_s - i.time_s),
+            altitude_m: i.altitude_m,
+            thrust_n: i.thrust_n,
+            attitude: i.attitude,
+        })
+        .collect()
+}
+
 impl ConstantSpeedDescent {
     /// The descent as samples at the middle of each step.
     pub fn samples(&self) -> Result<Vec<DescentSample>, SteadyError> {

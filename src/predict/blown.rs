@@ -147,6 +147,19 @@ pub fn predict_blown(
     samples: &[DescentSample],
     progress: &mut dyn FnMut(Progress),
 ) -> Result<BlownPrediction, BlownError> {
+    predict_blown_with(predictor, cfg, samples, None, progress)
+}
+
+/// [`predict_blown`], the disc landing with `touchdown` if given (the node's touchdown, from
+/// its velocity and attitude inputs) instead of the descent's contact velocity: the bed is
+/// blown until the descent's contact either way.
+pub fn predict_blown_with(
+    predictor: &Predictor,
+    cfg: &PlumeConfig,
+    samples: &[DescentSample],
+    touchdown: Option<&Touchdown>,
+    progress: &mut dyn FnMut(Progress),
+) -> Result<BlownPrediction, BlownError> {
     let start = Instant::now();
     let overrides = Overrides::default();
     let mut world = predictor.bed_world(&overrides)?;
@@ -184,10 +197,10 @@ pub fn predict_blown(
         .find(|s| s.time_s <= blowing.contact_s)
         .map_or(nalgebra::UnitQuaternion::identity(), |s| s.attitude);
     let q = attitude.quaternion();
-    let touchdown = Touchdown {
+    let touchdown = touchdown.copied().unwrap_or(Touchdown {
         velocity_mps: Vec3::new(0.0, 0.0, blowing.contact_velocity_mps.min(0.0)),
         attitude_wxyz: [q.w, q.i, q.j, q.k],
-    };
+    });
     let t_td = Instant::now();
     let touchdown_blown = predictor.predict_on(
         blown_world,

@@ -68,6 +68,9 @@ pub struct Topics {
     pub thrust: String,
     /// `lunar_dust_msgs/msg/PlumePrediction` out (latched): the plume's steady state.
     pub plume: String,
+    /// `lunar_dust_msgs/msg/CraterPrediction` out (latched, the blown-bed path): the crater
+    /// the exhaust dug in the DEM bed before each DEM touchdown.
+    pub crater: String,
 }
 
 /// The engine's thrust (`geometry_msgs/msg/WrenchStamped`, body frame) in the synthetic
@@ -87,6 +90,7 @@ impl Default for Topics {
             markers: "dust/markers".into(),
             thrust: THRUST_TOPIC.into(),
             plume: "dust/plume".into(),
+            crater: "dust/crater".into(),
         }
     }
 }
@@ -202,6 +206,10 @@ pub struct NodeConfig {
     pub plume_launch_sites: u32,
     /// The node's parcels: launch heights per site (overrides `ejecta.launch_heights`).
     pub plume_launch_heights: u32,
+    /// The blown-bed path (needs `plume_config`): each DEM touchdown lands on the bed the
+    /// descent so far has blown (the plume configuration's `bed` section), as if the engine
+    /// were cut at the newest thrust, and the crater is published beside it.
+    pub plume_with_bed: bool,
 }
 
 impl Default for NodeConfig {
@@ -225,6 +233,7 @@ impl Default for NodeConfig {
             plume_thrust_frame_id: "base_link".into(),
             plume_launch_sites: 4,
             plume_launch_heights: 4,
+            plume_with_bed: false,
         }
     }
 }
@@ -303,6 +312,13 @@ impl NodeConfig {
                 return Err(invalid(key, n, "must be in [1, 64]"));
             }
         }
+        if self.plume_with_bed && self.plume_config.is_none() {
+            return Err(invalid(
+                "plume_with_bed",
+                true,
+                "needs plume_config (the gas that blows the bed)",
+            ));
+        }
         for (i, f) in self.input.accepted_frames.iter().enumerate() {
             check_frame(&format!("input.accepted_frames[{i}]"), f)?;
         }
@@ -327,6 +343,7 @@ impl NodeConfig {
             ("topics.markers", &t.markers),
             ("topics.thrust", &t.thrust),
             ("topics.plume", &t.plume),
+            ("topics.crater", &t.crater),
         ] {
             // Relative and `~/` names are allowed: they resolve in the node's namespace.
             super::args::expand(name, "/", super::NODE_NAME)
@@ -402,6 +419,7 @@ impl NodeConfig {
             ("topics.markers", &mut t.markers),
             ("topics.thrust", &mut t.thrust),
             ("topics.plume", &mut t.plume),
+            ("topics.crater", &mut t.crater),
         ] {
             *name = ros
                 .resolve(name, super::NODE_NAME)

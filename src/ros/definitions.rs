@@ -109,6 +109,10 @@ pub const DEFINITIONS: &[(&str, &str)] = &[
         "lunar_dust_msgs/PlumePrediction",
         include_str!("../../msg/msg/PlumePrediction.msg"),
     ),
+    (
+        "lunar_dust_msgs/CraterPrediction",
+        include_str!("../../msg/msg/CraterPrediction.msg"),
+    ),
 ];
 
 /// The ROS 2 types the node uses, as `pkg/msg/Name`.
@@ -127,6 +131,8 @@ pub const HEIGHT_HISTOGRAM: &str = "lunar_dust_msgs/msg/HeightHistogram";
 pub const PREDICTOR_STATUS: &str = "lunar_dust_msgs/msg/PredictorStatus";
 /// Ours: the plume's steady state.
 pub const PLUME_PREDICTION: &str = "lunar_dust_msgs/msg/PlumePrediction";
+/// Ours: the blown bed's crater.
+pub const CRATER_PREDICTION: &str = "lunar_dust_msgs/msg/CraterPrediction";
 /// Diagnostics output.
 pub const DIAGNOSTIC_ARRAY: &str = "diagnostic_msgs/msg/DiagnosticArray";
 /// The 3-D markers of the dust cloud.

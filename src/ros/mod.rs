@@ -13,10 +13,12 @@
 //! | [`markers`] | the dust cloud as RViz / Foxglove markers (`visualization_msgs/MarkerArray`) |
 //! | [`parameters`] | the declared ROS parameters: types, ranges, descriptions, which may change at run time |
 //! | [`plume`] | the plume path: each thrust answered with the plume's steady state, on an explicit clock |
+//! | [`blown`] | the DEM jobs of node and replay: the touchdown, on the bed the descent so far has blown, and its crater |
 //! | [`tf`] | the frames stated on `/tf_static` (surface frame, touchdown frame) |
 //! | [`definitions`] | the `.msg` texts of every type used (bag schemas, schema checks) |
 
 pub mod args;
+pub mod blown;
 pub mod config;
 pub mod definitions;
 pub mod diagnostics;

@@ -407,6 +407,68 @@ impl PlumePrediction {
     pub const NOT_ERODING: u8 = 2;
 }
 
+/// `lunar_dust_msgs/msg/CraterPrediction`: the crater the exhaust dug in the DEM bed before one
+/// DEM touchdown on the blown-bed path (`msg/msg/CraterPrediction.msg`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct CraterPrediction {
+    /// The touchdown's [`DustPrediction`] header.
+    pub header: Header,
+    /// As both touchdowns used, m/s.
+    pub touchdown_velocity: Vector3,
+    /// As both touchdowns used.
+    pub attitude: Quaternion,
+    /// Thrust instants of the descent the bed was blown by.
+    pub descent_instants: u32,
+    /// Nozzle-exit altitude where the gas began to act on the bed, m.
+    pub start_altitude_m: f64,
+    /// The footpads' contact, s on the descent's clock.
+    pub contact_time_s: f64,
+    /// How long the gas acted before contact, s.
+    pub blown_time_s: f64,
+    /// The footpads' speed at contact, m/s.
+    pub contact_speed_mps: f64,
+    /// Crater depth at contact (its deepest ring), m.
+    pub crater_depth_m: f64,
+    /// Depth under the nozzle at contact, m.
+    pub crater_centre_depth_m: f64,
+    /// Crater radius at contact, m.
+    pub crater_radius_m: f64,
+    /// The crater reaches the bed's edge (its radius is a lower bound).
+    pub crater_reaches_edge: bool,
+    /// The bed's inner width, m.
+    pub bed_width_m: f64,
+    /// Grains in the bed.
+    pub grains_total: u32,
+    /// Grains handed to the tracers.
+    pub grains_handed_off: u32,
+    /// Their median launch angle, degrees (NaN: none).
+    pub handoff_angle_median_deg: f64,
+    /// Their median launch speed, m/s (NaN: none).
+    pub handoff_speed_median_mps: f64,
+    /// The bed's sample times, s on the descent's clock.
+    pub time_s: Vec<f64>,
+    /// Nozzle-exit altitude at each sample, m.
+    pub nozzle_altitude_m: Vec<f64>,
+    /// Crater depth at each sample, m.
+    pub crater_depth_series_m: Vec<f64>,
+    /// Crater radius at each sample, m.
+    pub crater_radius_series_m: Vec<f64>,
+    /// Grains handed off by each sample.
+    pub grains_handed_off_series: Vec<u32>,
+    /// The rings' mid-radii, m.
+    pub ring_radius_m: Vec<f64>,
+    /// Each ring's lowering at contact, m.
+    pub crater_profile_m: Vec<f64>,
+    /// Peak levitated count of the same touchdown on the un-blown bed.
+    pub peak_levitated_count_unblown: u32,
+    /// Its highest grain, m.
+    pub max_height_m_unblown: f64,
+    /// Its cloud top at peak count, m.
+    pub cloud_top_at_peak_m_unblown: f64,
+    /// The blowing and both touchdowns, s.
+    pub wall_time_s: f64,
+}
+
 /// The standard deviations of an atlas answer's headline figures.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Stddevs {

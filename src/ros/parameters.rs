@@ -254,6 +254,11 @@ pub const SPECS: &[Spec] = &[
         "lunar_dust_msgs/msg/PlumePrediction out (latched): the plume's steady state",
     ),
     fixed(
+        "topics.crater",
+        ANY,
+        "lunar_dust_msgs/msg/CraterPrediction out (latched): the blown bed's crater",
+    ),
+    fixed(
         "plume_config",
         ANY,
         "The plume configuration: the lander's engines and soil (empty: no plume path)",
@@ -272,6 +277,11 @@ pub const SPECS: &[Spec] = &[
         "plume_launch_heights",
         Kind::Integer,
         "Ejecta launch heights per site the node flies (fewer answer faster)",
+    ),
+    fixed(
+        "plume_with_bed",
+        Kind::Bool,
+        "Land each DEM touchdown on the bed the descent so far has blown, and publish its crater",
     ),
 ];
 

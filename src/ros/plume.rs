@@ -19,6 +19,7 @@ use super::gate::{Gate, ThrustRules};
 use super::input::{Rejection, kinds};
 use super::msgs::{Header, PlumePrediction, PredictorStatus, Quaternion, Time};
 use crate::plume::config::PlumeConfig;
+use crate::plume::descent::{DescentInstant, DescentSample, held_samples};
 use crate::plume::steady::{PlumeInput, steady_state};
 
 /// What an instant with a thrust gave.
@@ -50,6 +51,8 @@ pub struct PlumeTrack {
     min_gap_s: f64,
     /// When the last answer was due, s since the epoch.
     last_s: Option<f64>,
+    /// Every instant the plume took, for the blown bed (None: the node has no blown-bed path).
+    descent: Option<Vec<DescentInstant>>,
 }
 
 /// The plume path's answers, computed in the order the instants were due (in the node, on a
@@ -90,6 +93,7 @@ pub fn plume_path(
             cfg: cfg.clone(),
             min_gap_s: 1.0 / node.plume_rate_hz,
             last_s: None,
+            descent: node.plume_with_bed.then(Vec::new),
         },
         PlumeSolver {
             cfg,
@@ -124,6 +128,12 @@ impl PlumeTrack {
         &self.cfg
     }
 
+    /// The descent so far as the blown bed takes it ([`held_samples`]: every instant with a
+    /// thrust the plume took, whatever the plume rate), or None without a blown-bed path.
+    pub fn descent(&self) -> Option<Vec<DescentSample>> {
+        self.descent.as_deref().map(held_samples)
+    }
+
     /// Takes the run-time parameters of `node` (the plume rate).
     pub fn reconfigure(&mut self, node: &NodeConfig) {
         self.min_gap_s = 1.0 / node.plume_rate_hz;
@@ -134,39 +144,57 @@ impl PlumeTrack {
     /// called where [`Gate::settle`] is, after it.
     pub fn settle(&mut self, gate: &mut Gate) -> Option<PlumeEvent> {
         let now_s = gate.take_thrust()?;
+        let inputs = gate.inputs();
+        let thrust = inputs.thrust.clone()?;
+        let stamp = thrust.header.stamp;
+        // The instant as the plume takes it (None: no altitude yet), and whether the gas model
+        // takes it (an engine that is off always is).
+        let taken = inputs.altitude.as_ref().map(|altitude| {
+            let q = inputs
+                .attitude
+                .as_ref()
+                .map_or(Quaternion::default(), |a| a.quaternion);
+            let input = PlumeInput {
+                altitude_m: f64::from(altitude.range) + self.cfg.lander.reference_above_footpads_m,
+                thrust_n: thrust.wrench.force.z,
+                attitude: UnitQuaternion::from_quaternion(NQuaternion::new(q.w, q.x, q.y, q.z)),
+            };
+            let valid = if input.thrust_n > 0.0 {
+                input.validate(&self.cfg).map_err(|e| e.to_string())
+            } else {
+                Ok(())
+            };
+            (input, q, valid)
+        });
+        if let Some((input, _, Ok(()))) = &taken {
+            if let Some(log) = self.descent.as_mut() {
+                log.push(DescentInstant {
+                    time_s: now_s,
+                    altitude_m: input.altitude_m,
+                    thrust_n: input.thrust_n,
+                    attitude: input.attitude,
+                });
+            }
+        }
         if self
             .last_s
             .is_some_and(|t| now_s - t < self.min_gap_s * (1.0 - 1e-9))
         {
             return None;
         }
-        let inputs = gate.inputs();
-        let thrust = inputs.thrust.clone()?;
-        let stamp = thrust.header.stamp;
         let refuse = |gate: &mut Gate, kind: &'static str, message: String| {
             gate.refused(Rejection::of(kind, message, stamp), now_s)
                 .map(PlumeEvent::Refused)
         };
-        let Some(altitude) = inputs.altitude.as_ref() else {
+        let Some((input, q, valid)) = taken else {
             return refuse(
                 gate,
                 kinds::ALTITUDE_MISSING,
                 "thrust: no altitude yet, the plume needs the nozzle's height".into(),
             );
         };
-        let q = inputs
-            .attitude
-            .as_ref()
-            .map_or(Quaternion::default(), |a| a.quaternion);
-        let input = PlumeInput {
-            altitude_m: f64::from(altitude.range) + self.cfg.lander.reference_above_footpads_m,
-            thrust_n: thrust.wrench.force.z,
-            attitude: UnitQuaternion::from_quaternion(NQuaternion::new(q.w, q.x, q.y, q.z)),
-        };
-        if input.thrust_n > 0.0 {
-            if let Err(e) = input.validate(&self.cfg) {
-                return refuse(gate, kinds::PLUME_REFUSED, format!("thrust: {e}"));
-            }
+        if let Err(e) = valid {
+            return refuse(gate, kinds::PLUME_REFUSED, format!("thrust: {e}"));
         }
         self.last_s = Some(now_s);
         Some(PlumeEvent::Due(PlumeJob {

@@ -131,3 +131,113 @@ pub fn with_bad_thrusts(src: &std::path::Path, dst: &std::path::Path, bad: &[(us
     }
     w.finish().unwrap();
 }
+
+/// What the library predicts for the blown-bed job the crater message `crater` (as JSON, the
+/// node's or the replay's) names, under the node configuration `node_config`: the bed blown by
+/// the first `descent_instants` thrust instants of `bag` (read by `bag::thrust`, independently
+/// of the node's plume path), then the touchdown of the message's velocity and attitude.
+/// Returns the crater message and the touchdown's prediction, as JSON.
+#[cfg(feature = "bag")]
+pub fn library_crater(
+    bag: &std::path::Path,
+    node_config: &std::path::Path,
+    crater: &serde_json::Value,
+) -> (serde_json::Value, serde_json::Value) {
+    use lunar_dust::bag::thrust::{ThrustTopics, descent_samples};
+    use lunar_dust::ros::blown::DemJob;
+    use lunar_dust::ros::input::Candidate;
+    use lunar_dust::ros::msgs::{Quaternion, Time, Vector3};
+    let node = lunar_dust::ros::config::NodeConfig::load(node_config).unwrap();
+    let (track, _) = lunar_dust::ros::plume::load_plume_path(&node)
+        .unwrap()
+        .expect("a plume path");
+    let landing = lunar_dust::config::LandingConfig::load(&node.predictor_config).unwrap();
+    let predictor = lunar_dust::predict::Predictor::new(landing, &mut |_| {}).unwrap();
+    let read = lunar_dust::bag::read::Bag::open(bag).unwrap();
+    let all = descent_samples(&read, track.config(), &ThrustTopics::default()).unwrap();
+    let n = crater["descent_instants"].as_u64().unwrap() as usize;
+    assert!(n >= 1 && n <= all.len(), "{n} of {} instants", all.len());
+    let mut samples = all[..n].to_vec();
+    samples[n - 1].duration_s = 0.0;
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    let (v, q) = (&crater["touchdown_velocity"], &crater["attitude"]);
+    let velocity = Vector3 {
+        x: f(v, "x"),
+        y: f(v, "y"),
+        z: f(v, "z"),
+    };
+    let attitude = Quaternion {
+        x: f(q, "x"),
+        y: f(q, "y"),
+        z: f(q, "z"),
+        w: f(q, "w"),
+    };
+    let stamp = &crater["header"]["stamp"];
+    let candidate = Candidate {
+        touchdown: Touchdown {
+            velocity_mps: Vec3::new(velocity.x, velocity.y, velocity.z),
+            attitude_wxyz: [attitude.w, attitude.x, attitude.y, attitude.z],
+        },
+        stamp: Time {
+            sec: stamp["sec"].as_i64().unwrap() as i32,
+            nanosec: stamp["nanosec"].as_u64().unwrap() as u32,
+        },
+        velocity,
+        attitude,
+    };
+    let answer = DemJob::new(candidate, "", Some(samples))
+        .run(
+            &predictor,
+            Some(track.config()),
+            &node.frame_id,
+            &mut |_| {},
+        )
+        .unwrap();
+    (
+        serde_json::to_value(answer.crater.expect("a crater")).unwrap(),
+        serde_json::json!({
+            "max_height_m": answer.prediction.max_height_m,
+            "peak_levitated_count": answer.prediction.peak_levitated_count,
+            "cloud_top_at_peak_m": answer.prediction.cloud_top_at_peak_m,
+        }),
+    )
+}
+
+/// `a` and `b` equal field for field, but for the keys `skip`; NaN is `null` on one side
+/// (the peer's JSON) and `"NaN"` on the other (the bag reader's). The first difference found.
+pub fn first_difference(
+    a: &serde_json::Value,
+    b: &serde_json::Value,
+    path: &str,
+    skip: &[&str],
+) -> Option<String> {
+    use serde_json::Value as J;
+    let nan = |v: &J| v.is_null() || v.as_str() == Some("NaN");
+    match (a, b) {
+        (J::Object(x), J::Object(y)) => {
+            for (k, v) in x {
+                if skip.contains(&k.as_str()) {
+                    continue;
+                }
+                let w = y.get(k).unwrap_or(&J::Null);
+                if let Some(d) = first_difference(v, w, &format!("{path}.{k}"), skip) {
+                    return Some(d);
+                }
+            }
+            None
+        }
+        (J::Array(x), J::Array(y)) => {
+            if x.len() != y.len() {
+                return Some(format!("{path}: {} against {} items", x.len(), y.len()));
+            }
+            x.iter()
+                .zip(y)
+                .enumerate()
+                .find_map(|(i, (v, w))| first_difference(v, w, &format!("{path}[{i}]"), skip))
+        }
+        _ if nan(a) && nan(b) => None,
+        (J::Number(x), J::Number(y)) if x.as_f64() == y.as_f64() => None,
+        _ if a == b => None,
+        _ => Some(format!("{path}: {a} against {b}")),
+    }
+}

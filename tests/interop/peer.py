@@ -374,6 +374,40 @@ class PlumePrediction_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::PlumePre
     grains_per_height_band: sequence[float64] = field(default_factory=list)
 
 
+@final
+@dataclasses.dataclass
+class CraterPrediction_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::CraterPrediction_"):
+    """lunar_dust_msgs/CraterPrediction, from msg/msg/CraterPrediction.msg."""
+    header: Header_ = field(default_factory=Header_)
+    touchdown_velocity: Vector3_ = field(default_factory=Vector3_)
+    attitude: Quaternion_ = field(default_factory=Quaternion_)
+    descent_instants: uint32 = 0
+    start_altitude_m: float64 = 0.0
+    contact_time_s: float64 = 0.0
+    blown_time_s: float64 = 0.0
+    contact_speed_mps: float64 = 0.0
+    crater_depth_m: float64 = 0.0
+    crater_centre_depth_m: float64 = 0.0
+    crater_radius_m: float64 = 0.0
+    crater_reaches_edge: bool = False
+    bed_width_m: float64 = 0.0
+    grains_total: uint32 = 0
+    grains_handed_off: uint32 = 0
+    handoff_angle_median_deg: float64 = 0.0
+    handoff_speed_median_mps: float64 = 0.0
+    time_s: sequence[float64] = field(default_factory=list)
+    nozzle_altitude_m: sequence[float64] = field(default_factory=list)
+    crater_depth_series_m: sequence[float64] = field(default_factory=list)
+    crater_radius_series_m: sequence[float64] = field(default_factory=list)
+    grains_handed_off_series: sequence[uint32] = field(default_factory=list)
+    ring_radius_m: sequence[float64] = field(default_factory=list)
+    crater_profile_m: sequence[float64] = field(default_factory=list)
+    peak_levitated_count_unblown: uint32 = 0
+    max_height_m_unblown: float64 = 0.0
+    cloud_top_at_peak_m_unblown: float64 = 0.0
+    wall_time_s: float64 = 0.0
+
+
 TOPIC_VELOCITY = "rt/lander/velocity"
 TOPIC_ATTITUDE = "rt/lander/attitude"
 TOPIC_PREDICTION = "rt/dust/prediction"

@@ -27,7 +27,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import peer  # noqa: E402  (sets CYCLONEDDS_URI before any participant)
 from peer import (  # noqa: E402
     Clock_, DataReader, DataWriter, DiagnosticArray_, DomainParticipant, Header_,
-    InvalidSample, PlumePrediction_, Policy, Publisher, Qos, Quaternion_, QuaternionStamped_,
+    CraterPrediction_, InvalidSample, PlumePrediction_, Policy, Publisher, Qos, Quaternion_, QuaternionStamped_,
     Range_, Subscriber, Time_, Topic, Twist_, TwistStamped_, Vector3_, Wrench_, WrenchStamped_,
     XCDR1_ONLY, DustPrediction_, PredictorStatus_, input_qos, log, output_reader_qos,
     status_reader_qos, to_jsonable,
@@ -102,9 +102,12 @@ def main(argv: List[str]) -> int:
                         qos=status_reader_qos())
     r_plume = DataReader(sub, Topic(dp, "rt/dust/plume", PlumePrediction_),
                          qos=output_reader_qos("transient_local"))
+    r_crater = DataReader(sub, Topic(dp, "rt/dust/crater", CraterPrediction_),
+                          qos=output_reader_qos("transient_local"))
     predictions: List[Any] = []
     statuses: List[Any] = []
     plumes: List[Any] = []
+    craters: List[Any] = []
 
     def poll() -> None:
         for s in r_pred.take(N=64):
@@ -116,6 +119,9 @@ def main(argv: List[str]) -> int:
         for s in r_plume.take(N=64):
             if not isinstance(s, InvalidSample):
                 plumes.append(to_jsonable(s))
+        for s in r_crater.take(N=64):
+            if not isinstance(s, InvalidSample):
+                craters.append(to_jsonable(s))
 
     # The node ready (its atlas loaded: the predictor's diagnostic OK) and every reader matched.
     t0 = time.monotonic()
@@ -176,7 +182,8 @@ def main(argv: List[str]) -> int:
     log(f"played {len(messages)} messages in {time.monotonic() - start:.2f} s; "
         f"{len(predictions)} predictions, {len(statuses)} statuses")
     sys.stdout.write(json.dumps({"predictions": predictions, "statuses": statuses,
-                                 "plumes": plumes, "played": len(messages)},
+                                 "plumes": plumes, "craters": craters,
+                                 "played": len(messages)},
                                 allow_nan=False) + "\n")
     return 0
 
