@@ -68,20 +68,24 @@ fn refused(args: &[&str], needles: &[&str]) {
     }
 }
 
-/// The tiny atlas, planned, run uninterrupted and merged once for every test of this file.
+/// The atlas of `grid` over the tiny bed, planned, run uninterrupted and merged in a directory
+/// of `name`: the plan's directory and the atlas file.
+fn build(name: &str, grid: &str) -> (PathBuf, PathBuf) {
+    let dir = tmp(name);
+    let d = dir.to_str().unwrap();
+    ok(&[
+        "atlas", "plan", "--config", CONFIG, "--grid", grid, "--out", d,
+    ]);
+    ok(&["atlas", "run", d, "--quiet"]);
+    let file = dir.join(format!("{name}.atlas"));
+    ok(&["atlas", "merge", d, "--out", file.to_str().unwrap()]);
+    (dir, file)
+}
+
+/// The tiny atlas, built once for every test of this file.
 fn reference() -> &'static (PathBuf, PathBuf) {
     static R: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
-    R.get_or_init(|| {
-        let dir = tmp("reference");
-        let d = dir.to_str().unwrap();
-        ok(&[
-            "atlas", "plan", "--config", CONFIG, "--grid", GRID, "--out", d,
-        ]);
-        ok(&["atlas", "run", d, "--quiet"]);
-        let file = dir.join("tiny.atlas");
-        ok(&["atlas", "merge", d, "--out", file.to_str().unwrap()]);
-        (dir, file)
-    })
+    R.get_or_init(|| build("reference", GRID))
 }
 
 #[test]
@@ -111,7 +115,7 @@ fn a_node_answers_its_realizations_mean_and_spread() {
             let sd = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
             let c = plan.cases.iter().find(|c| c.node == node).unwrap();
             let (td, o) = case_touchdown(&cfg, &c.point);
-            let a = atlas.answer_touchdown(&cfg, &td, &o).unwrap();
+            let a = atlas.answer_touchdown(&cfg, &td, &o, None).unwrap();
             assert_eq!(a.mean[j], mean, "{key} at node {node}");
             assert!(
                 (a.spread[j] - sd).abs() <= 1e-12 * sd.max(1e-300),
@@ -635,4 +639,316 @@ fn the_shipped_atlas_is_built_from_the_shipped_configuration_and_grid() {
         header["metadata"]["bed_bias"].is_string(),
         "the bed's bias is noted"
     );
+}
+
+/// The blown-bed atlas over the tiny bed (`tests/data/atlas_tiny_blown_grid.yaml`), built once
+/// for the tests of this file.
+fn blown() -> &'static (PathBuf, PathBuf) {
+    static R: OnceLock<(PathBuf, PathBuf)> = OnceLock::new();
+    R.get_or_init(|| build("blown", "tests/data/atlas_tiny_blown_grid.yaml"))
+}
+
+/// A blown-bed atlas holds the crater and the touchdown against the engine's cut-off altitude:
+/// a case is the blown-bed prediction of the plume configuration's descent cut there (run
+/// here directly); a node answers its realizations' mean; halfway between two cut-offs the
+/// answer is the mean of the two nodes (linear along the axis); a query must give the cut-off,
+/// inside the axis; a grid without its plume configuration, or cut above the descent's start,
+/// is refused.
+#[test]
+fn a_blown_bed_atlas_holds_the_crater_against_the_cut_off_altitude() {
+    use lunar_dust::atlas::landing::{CUTOFF_AXIS, cutoff_descent};
+    use lunar_dust::plume::config::PlumeConfig;
+    use lunar_dust::predict::blown::predict_blown_with;
+    let (dir, file) = blown();
+    let atlas = Atlas::load(file).unwrap();
+    assert!(atlas.has_cutoff_axis());
+    let plan = Plan::read(dir).unwrap();
+    let cases = plan.gather(dir).unwrap();
+    let cfg = atlas.landing_config().unwrap();
+    let plume = PlumeConfig::load(&root().join("tests/data/plume_change4_bed.yaml")).unwrap();
+    assert_eq!(
+        atlas.plume_config_hash(),
+        Some(lunar_dust::atlas::landing::plume_hash(&plume).as_str())
+    );
+
+    // Case 0 (seed 1, 0.9 m/s, cut at 0.8 m) is the blown-bed prediction of that descent.
+    let c0 = &plan.cases[0];
+    assert_eq!((c0.point[0], c0.point[5], c0.realization), (0.9, 0.8, 0));
+    let mut landing = LandingConfig::load(&root().join(CONFIG)).unwrap();
+    landing.bed.seed = 1;
+    let predictor = Predictor::new(landing, &mut |_| {}).unwrap();
+    let (td, _) = case_touchdown(&cfg, &c0.point);
+    let samples = cutoff_descent(&plume, 0.8).unwrap();
+    let b = predict_blown_with(&predictor, &plume, &samples, Some(&td), &mut |_| {}).unwrap();
+    let out = &cases[0].output;
+    assert_eq!(out["crater_depth_m"].as_f64(), Some(b.crater_depth_m));
+    assert_eq!(
+        out["grains_handed_off"].as_u64(),
+        Some(b.grains_handed_off as u64)
+    );
+    assert_eq!(
+        out["peak_levitated_count"].as_u64(),
+        Some(b.touchdown.peak_levitated_count as u64)
+    );
+    assert_eq!(
+        out["unblown"]["cloud_top_at_peak_m"].as_f64(),
+        Some(b.touchdown_unblown.cloud_top_at_peak_m)
+    );
+
+    // Nodes answer their realizations' mean; halfway between cut-offs, the nodes' mean.
+    let keys = [
+        "crater_depth_m",
+        "peak_levitated_count",
+        "unblown.peak_levitated_count",
+        "cloud_top_at_peak_m",
+    ];
+    let node_mean = |node: usize, key: &str| -> f64 {
+        let v: Vec<f64> = plan
+            .cases
+            .iter()
+            .zip(&cases)
+            .filter(|(c, _)| c.node == node)
+            .map(|(_, r)| {
+                lunar_dust::atlas::layout::get(&r.output, key)
+                    .and_then(serde_json::Value::as_f64)
+                    .unwrap()
+            })
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let none = Overrides::default();
+    let level = |speed: f64| Touchdown {
+        velocity_mps: lunar_dust::dem::Vec3::new(0.0, 0.0, -speed),
+        attitude_wxyz: common::LEVEL,
+    };
+    for key in keys {
+        let j = atlas.scalar_index(key).unwrap();
+        // Nodes in grid order: (0.9, 0.8), (0.9, 1.6), (2.1, 0.8), (2.1, 1.6).
+        for (node, speed, cut) in [(0, 0.9, 0.8), (1, 0.9, 1.6), (2, 2.1, 0.8), (3, 2.1, 1.6)] {
+            let a = atlas
+                .answer_touchdown(&cfg, &level(speed), &none, Some(cut))
+                .unwrap();
+            assert_eq!(a.mean[j], node_mean(node, key), "{key} at node {node}");
+        }
+        let mid = atlas
+            .answer_touchdown(&cfg, &level(0.9), &none, Some(1.2))
+            .unwrap();
+        let want = 0.5 * (node_mean(0, key) + node_mean(1, key));
+        assert!(
+            (mid.mean[j] - want).abs() <= 1e-12 * want.abs().max(1e-12),
+            "{key}: {} against {want}",
+            mid.mean[j]
+        );
+    }
+
+    // A query names the cut-off, inside the axis.
+    let f = file.to_str().unwrap();
+    refused(&["atlas", "query", f, "--speed-mps", "2"], &[CUTOFF_AXIS]);
+    refused(
+        &[
+            "atlas",
+            "query",
+            f,
+            "--speed-mps",
+            "2",
+            "--cutoff-altitude-m",
+            "2.5",
+        ],
+        &[CUTOFF_AXIS, "2.5"],
+    );
+    let q = ok(&[
+        "atlas",
+        "query",
+        f,
+        "--speed-mps",
+        "0.9",
+        "--cutoff-altitude-m",
+        "1.2",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&q).unwrap();
+    let j = atlas.scalar_index("crater_depth_m").unwrap();
+    let mid = atlas
+        .answer_touchdown(&cfg, &level(0.9), &none, Some(1.2))
+        .unwrap();
+    assert_eq!(v["crater_depth_m"].as_f64(), Some(mid.mean[j]));
+    assert!(v["crater_depth_m_stddev"].as_f64().is_some());
+
+    // Grids that cannot make a blown-bed atlas.
+    let bad = tmp("blown-bad");
+    std::fs::create_dir_all(&bad).unwrap();
+    let text = std::fs::read_to_string(root().join("tests/data/atlas_tiny_blown_grid.yaml"))
+        .unwrap()
+        .replace(
+            "plume_config: plume_change4_bed.yaml",
+            &format!(
+                "plume_config: {}",
+                root().join("tests/data/plume_change4_bed.yaml").display()
+            ),
+        );
+    for (name, grid, needles) in [
+        (
+            "no-plume",
+            text.lines()
+                .filter(|l| !l.starts_with("plume_config"))
+                .collect::<Vec<_>>()
+                .join("\n"),
+            vec!["cutoff_altitude_m", "plume_config"],
+        ),
+        (
+            "above-start",
+            text.replace("[0.8, 1.6]", "[0.8, 25.0]"),
+            vec!["cutoff_altitude_m = 25", "start_altitude_m"],
+        ),
+    ] {
+        let g = bad.join(format!("{name}.yaml"));
+        std::fs::write(&g, grid).unwrap();
+        refused(
+            &[
+                "atlas",
+                "plan",
+                "--config",
+                CONFIG,
+                "--grid",
+                g.to_str().unwrap(),
+                "--out",
+                bad.join(name).to_str().unwrap(),
+            ],
+            &needles,
+        );
+    }
+}
+
+/// The node's side of a blown-bed atlas: loaded only on the blown-bed path with the plume
+/// configuration it was built from; it answers a touchdown with the engine cut at the
+/// descent's newest powered instant, and its crater is the atlas's; before any thrust it has
+/// no answer (the DEM answers). A replay of a sample bag answers from it once the engine's cut
+/// is inside the axis (DEM answers above), and each crater is then the atlas's at that cut.
+#[test]
+fn the_node_answers_the_crater_from_a_blown_bed_atlas() {
+    use lunar_dust::plume::config::PlumeConfig;
+    use lunar_dust::plume::descent::DescentSample;
+    use lunar_dust::ros::config::NodeConfig;
+    use lunar_dust::ros::gate::AtlasPath;
+    use lunar_dust::ros::input::Candidate;
+    use lunar_dust::ros::msgs::{CraterPrediction, Quaternion, Time, Vector3};
+    let (_, file) = blown();
+    let landing = LandingConfig::load(&root().join(CONFIG)).unwrap();
+    let plume = PlumeConfig::load(&root().join("tests/data/plume_change4_bed.yaml")).unwrap();
+    let apollo = PlumeConfig::load(&root().join("config/plume_apollo_lm.yaml")).unwrap();
+    let e = AtlasPath::load(file, &landing, "t", None).err().unwrap();
+    assert!(e.contains("plume_with_bed"), "{e}");
+    let e = AtlasPath::load(file, &landing, "t", Some(&apollo))
+        .err()
+        .unwrap();
+    assert!(e.contains("plume configuration"), "{e}");
+    let path = AtlasPath::load(file, &landing, "t", Some(&plume)).unwrap();
+    let v = Vector3 {
+        x: 0.0,
+        y: 0.0,
+        z: -2.0,
+    };
+    let q = Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: 0.0,
+        w: 1.0,
+    };
+    let job = Candidate {
+        touchdown: Touchdown {
+            velocity_mps: lunar_dust::dem::Vec3::new(0.0, 0.0, -2.0),
+            attitude_wxyz: common::LEVEL,
+        },
+        stamp: Time { sec: 7, nanosec: 0 },
+        velocity: v,
+        attitude: q,
+    };
+    let step = |t: f64, h: f64, thrust: f64| DescentSample {
+        time_s: t,
+        duration_s: 0.05,
+        altitude_m: h,
+        thrust_n: thrust,
+        attitude: nalgebra::UnitQuaternion::identity(),
+    };
+    // Powered down to 1.3 m, then the engine off: the cut is at 1.3 m.
+    let descent = [
+        step(0.0, 1.4, 1944.0),
+        step(0.05, 1.3, 1944.0),
+        step(0.1, 1.2, 0.0),
+    ];
+    let e = path.answer_blown(&job, None, "surface").err().unwrap();
+    assert!(e.contains("no thrust yet"), "{e}");
+    let (outcome, crater) = path.answer_blown(&job, Some(&descent), "surface").unwrap();
+    let crater = crater.expect("a crater");
+    let cfg = path.atlas().landing_config().unwrap();
+    let a = path
+        .atlas()
+        .answer_touchdown(&cfg, &job.touchdown, &Overrides::default(), Some(1.3))
+        .unwrap();
+    let at = |k: &str| a.mean[path.atlas().scalar_index(k).unwrap()];
+    assert_eq!(crater.source, CraterPrediction::SOURCE_ATLAS);
+    assert_eq!(crater.cutoff_altitude_m, 1.3);
+    assert_eq!(crater.crater_depth_m, at("crater_depth_m"));
+    assert_eq!(crater.crater_radius_m, at("crater_radius_m"));
+    assert_eq!(
+        crater.cloud_top_at_peak_m_unblown,
+        at("unblown.cloud_top_at_peak_m")
+    );
+    assert_eq!(crater.header.stamp, job.stamp);
+    let p = outcome.prediction.unwrap();
+    assert_eq!(p.cloud_top_at_peak_m, at("cloud_top_at_peak_m"));
+
+    // The replay: DEM answers while the cut is above the axis, the atlas's below.
+    let mut node = NodeConfig::load(&root().join("tests/data/node_tiny_bed.yaml")).unwrap();
+    node.plume_config = Some(root().join("tests/data/plume_change4_bed.yaml"));
+    node.atlas = Some(file.clone());
+    node.refine_with_dem = false;
+    let predictor = Predictor::new(landing, &mut |_| {}).unwrap();
+    let bag = root().join("bags/descent-vertical-2mps.mcap");
+    let r = lunar_dust::bag::replay::ReplayPlan::open(&bag, &node, &[])
+        .unwrap()
+        .run(
+            &tmp("blown-replay").with_extension("mcap"),
+            &predictor,
+            &mut |_| {},
+        )
+        .unwrap();
+    let sources: Vec<u8> = r.craters.iter().map(|c| c.message.source).collect();
+    assert!(
+        sources.contains(&CraterPrediction::SOURCE_DEM)
+            && sources.contains(&CraterPrediction::SOURCE_ATLAS),
+        "{sources:?}"
+    );
+    for c in &r.craters {
+        let m = &c.message;
+        if m.source == CraterPrediction::SOURCE_ATLAS {
+            assert!(m.cutoff_altitude_m <= 1.6, "{}", m.cutoff_altitude_m);
+            let td = Touchdown {
+                velocity_mps: lunar_dust::dem::Vec3::new(
+                    m.touchdown_velocity.x,
+                    m.touchdown_velocity.y,
+                    m.touchdown_velocity.z,
+                ),
+                attitude_wxyz: [m.attitude.w, m.attitude.x, m.attitude.y, m.attitude.z],
+            };
+            let a = path
+                .atlas()
+                .answer_touchdown(&cfg, &td, &Overrides::default(), Some(m.cutoff_altitude_m))
+                .unwrap();
+            assert_eq!(m.crater_depth_m, at_of(&path, &a, "crater_depth_m"));
+        } else {
+            // Outside the atlas: the cut above its axis, or the touchdown outside its speeds.
+            let v = &m.touchdown_velocity;
+            let speed = (v.x * v.x + v.y * v.y + v.z * v.z).sqrt();
+            assert!(
+                m.cutoff_altitude_m > 1.6 || !(0.9..=2.1).contains(&speed),
+                "{} m, {speed} m/s",
+                m.cutoff_altitude_m
+            );
+        }
+    }
+}
+
+fn at_of(path: &lunar_dust::ros::gate::AtlasPath, a: &lunar_dust::atlas::Answer, k: &str) -> f64 {
+    a.mean[path.atlas().scalar_index(k).unwrap()]
 }

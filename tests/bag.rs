@@ -818,7 +818,7 @@ fn a_replay_over_an_atlas_answers_from_it_and_refines_where_the_node_had_time() 
             attitude_wxyz: [m.attitude.w, m.attitude.x, m.attitude.y, m.attitude.z],
         };
         let a = atlas
-            .answer_touchdown(landing, &td, &Overrides::default())
+            .answer_touchdown(landing, &td, &Overrides::default(), None)
             .unwrap();
         let k = |key: &str| atlas.scalar_index(key).unwrap();
         assert_eq!(m.max_height_m, a.mean[k("max_height_m")]);

@@ -5,6 +5,12 @@
 //! `speed_mps`; `angle_deg`, the velocity from the downward vertical; `tilt_deg`, the disc's
 //! normal from the vertical; `tilt_azimuth_deg`, the azimuth of the normal's horizontal part
 //! relative to the velocity's, folded into [0, 180]; and optionally `dust_stiffness_n_per_m`.
+//! A **blown-bed atlas** adds `cutoff_altitude_m`, the nozzle-exit altitude of the engine's
+//! cut: each case blows the bed through the plume configuration's constant-speed descent (its
+//! `descent` speed at hover thrust, the gas on the bed from `bed.start_altitude_m`) down to that
+//! altitude, free fall after it, then lands the touchdown of the other axes on the blown bed
+//! ([`crate::predict::blown::predict_blown_with`]); the crater's figures and the same
+//! touchdown on the un-blown bed (`unblown.*`) are interpolated with the touchdown's.
 //!
 //! **Symmetries used**: on a flat bed that is statistically isotropic, rotating the whole
 //! touchdown about the vertical changes nothing but the realization, so the velocity's
@@ -28,6 +34,9 @@ use sha2::Digest as _;
 use super::{Answer, Atlas, AtlasError, Layout};
 use crate::config::{ConfigError, LandingConfig, Touchdown, parse_yaml, read_text};
 use crate::dem::Vec3;
+use crate::plume::config::PlumeConfig;
+use crate::plume::descent::{ConstantSpeedDescent, DescentSample};
+use crate::predict::blown::predict_blown_with;
 use crate::predict::{Overrides, Prediction, Predictor};
 use crate::study::{Axis, Case, Plan, Runner, StudyError};
 
@@ -42,6 +51,10 @@ pub const AXES: [&str; 5] = [
     "tilt_azimuth_deg",
     "dust_stiffness_n_per_m",
 ];
+
+/// The blown-bed atlas's axis: the nozzle-exit altitude of the engine's cut, m (last in grid
+/// order).
+pub const CUTOFF_AXIS: &str = "cutoff_altitude_m";
 
 /// The grid file (`config/atlas_paper.yaml`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,6 +73,14 @@ pub struct GridFile {
     /// Dust contact stiffnesses, N/m (default: the configuration's only).
     #[serde(default)]
     pub dust_stiffness_n_per_m: Option<Vec<f64>>,
+    /// Engine cut-off altitudes (nozzle exit), m: given, the atlas is a blown-bed atlas over
+    /// the descent of `plume_config`.
+    #[serde(default)]
+    pub cutoff_altitude_m: Option<Vec<f64>>,
+    /// The plume configuration of a blown-bed atlas (relative to the grid file): the lander,
+    /// its `descent` (start altitude and speed) and its `bed` coupling.
+    #[serde(default)]
+    pub plume_config: Option<std::path::PathBuf>,
     /// The realizations: one settled bed per seed.
     pub bed_seeds: Vec<u64>,
     /// Per axis name, how far outside its range a query is still answered at the edge
@@ -78,7 +99,13 @@ fn zero() -> Vec<f64> {
 impl GridFile {
     /// Reads a grid file.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        parse_yaml(&read_text(path)?, &path.display().to_string())
+        let mut g: Self = parse_yaml(&read_text(path)?, &path.display().to_string())?;
+        if let Some(p) = &g.plume_config {
+            if p.is_relative() {
+                g.plume_config = Some(path.parent().unwrap_or(Path::new(".")).join(p));
+            }
+        }
+        Ok(g)
     }
 
     /// The axes (the stiffness axis only if given).
@@ -96,6 +123,7 @@ impl GridFile {
         ]
         .into_iter()
         .zip(AXES)
+        .chain(self.cutoff_altitude_m.clone().map(|c| (c, CUTOFF_AXIS)))
         .map(|(values, name)| Axis {
             name: name.into(),
             values,
@@ -113,6 +141,34 @@ pub fn config_hash(cfg: &LandingConfig) -> String {
     let json = serde_json::to_vec(&c).expect("a configuration serialises");
     let digest = sha2::Sha256::digest(&json);
     digest[..8].iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The hash of a blown-bed atlas's plume configuration, as [`config_hash`]'s.
+pub fn plume_hash(cfg: &PlumeConfig) -> String {
+    let json = serde_json::to_vec(cfg).expect("a configuration serialises");
+    let digest = sha2::Sha256::digest(&json);
+    digest[..8].iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The descent a blown-bed case blows the bed by: `plume`'s `descent` start and speed at hover
+/// thrust, the engine cut at `cutoff_altitude_m`.
+pub fn cutoff_descent(
+    plume: &PlumeConfig,
+    cutoff_altitude_m: f64,
+) -> Result<Vec<DescentSample>, String> {
+    let d = plume
+        .descent
+        .as_ref()
+        .ok_or("the plume configuration has no `descent` section (its start and speed)")?;
+    ConstantSpeedDescent {
+        start_altitude_m: d.start_altitude_m,
+        cutoff_altitude_m,
+        speed_mps: d.descent_speed_mps,
+        thrust_n: plume.hover_thrust_n(),
+        step_s: d.step_s,
+    }
+    .samples()
+    .map_err(|e| e.to_string())
 }
 
 /// The plan of a landing atlas: every node of the grid on every bed seed. Every case's
@@ -135,10 +191,13 @@ pub fn plan(cfg: &LandingConfig, grid: &GridFile) -> Result<Plan, StudyError> {
         tolerance.push(grid.tolerance.get(&a.name).copied().unwrap_or(0.0));
     }
     for (name, t) in &grid.tolerance {
-        if !AXES.contains(&name.as_str()) {
+        if !axes.iter().any(|a| a.name == *name) {
             return Err(usage(format!(
                 "tolerance.{name}: not an axis ({})",
-                AXES.join(", ")
+                axes.iter()
+                    .map(|a| a.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )));
         }
         if !(t.is_finite() && *t >= 0.0) {
@@ -158,6 +217,32 @@ pub fn plan(cfg: &LandingConfig, grid: &GridFile) -> Result<Plan, StudyError> {
     }
     let mut metadata: serde_json::Map<String, serde_json::Value> =
         grid.metadata.clone().into_iter().collect();
+    match (&grid.cutoff_altitude_m, &grid.plume_config) {
+        (Some(cutoffs), Some(path)) => {
+            let plume = PlumeConfig::load(path).map_err(|e| usage(e.to_string()))?;
+            for &c in cutoffs {
+                cutoff_descent(&plume, c)
+                    .map_err(|e| usage(format!("cutoff_altitude_m = {c}: {e}")))?;
+            }
+            metadata.insert("plume_config_hash".into(), plume_hash(&plume).into());
+            metadata.insert(
+                "plume".into(),
+                serde_json::to_value(&plume).expect("a configuration serialises"),
+            );
+        }
+        (Some(_), None) => {
+            return Err(usage(
+                "cutoff_altitude_m: a blown-bed atlas needs plume_config (its lander, descent and bed)"
+                    .into(),
+            ));
+        }
+        (None, Some(_)) => {
+            return Err(usage(
+                "plume_config: only a blown-bed atlas takes one (give cutoff_altitude_m)".into(),
+            ));
+        }
+        (None, None) => {}
+    }
     metadata.insert(
         "tolerance".into(),
         serde_json::to_value(&tolerance).expect("numbers"),
@@ -173,8 +258,9 @@ pub fn plan(cfg: &LandingConfig, grid: &GridFile) -> Result<Plan, StudyError> {
             .collect(),
         serde_json::Value::Object(metadata),
         &|p, r| {
+            let cut = p.get(5).map_or(String::new(), |c| format!("_c{c:.2}"));
             format!(
-                "v{:.2}_a{:.1}_t{:.1}_p{:.0}_k{:.3e}_s{}",
+                "v{:.2}_a{:.1}_t{:.1}_p{:.0}_k{:.3e}{cut}_s{}",
                 p[0], p[1], p[2], p[3], p[4], grid.bed_seeds[r]
             )
         },
@@ -305,12 +391,52 @@ impl Runner for LandingRunner {
         predictor: &Predictor,
         case: &Case,
     ) -> Result<serde_json::Value, String> {
-        let _ = plan;
         let (td, o) = case_touchdown(predictor.config(), &case.point);
-        let p = predictor
-            .predict(&td, &o, &mut |_| {})
+        let Some(&cutoff) = case.point.get(5) else {
+            let p = predictor
+                .predict(&td, &o, &mut |_| {})
+                .map_err(|e| e.to_string())?;
+            return serde_json::to_value(&p).map_err(|e| e.to_string());
+        };
+        let plume: PlumeConfig = plan
+            .metadata
+            .get("plume")
+            .ok_or("a blown-bed plan without its plume configuration")
+            .and_then(|v| {
+                serde_json::from_value(v.clone())
+                    .map_err(|_| "the plan's plume configuration does not read")
+            })?;
+        if o.dust_stiffness_n_per_m != Some(predictor.config().dust.normal_stiffness_n_per_m) {
+            return Err("a blown-bed atlas takes no dust stiffness axis".into());
+        }
+        let samples = cutoff_descent(&plume, cutoff)?;
+        let b = predict_blown_with(predictor, &plume, &samples, Some(&td), &mut |_| {})
             .map_err(|e| e.to_string())?;
-        serde_json::to_value(&p).map_err(|e| e.to_string())
+        let mut v = serde_json::to_value(&b.touchdown).map_err(|e| e.to_string())?;
+        let m = v.as_object_mut().ok_or("a prediction is an object")?;
+        for (k, x) in [
+            ("crater_depth_m", b.crater_depth_m),
+            ("crater_centre_depth_m", b.crater_centre_depth_m),
+            ("crater_radius_m", b.crater_radius_m),
+            ("blown_time_s", b.blown_time_s),
+            ("bed_start_altitude_m", b.start_altitude_m),
+        ] {
+            m.insert(k.into(), serde_json::json!(x));
+        }
+        m.insert(
+            "grains_handed_off".into(),
+            serde_json::json!(b.grains_handed_off),
+        );
+        m.insert(
+            "unblown".into(),
+            serde_json::json!({
+                "max_height_m": b.touchdown_unblown.max_height_m,
+                "peak_levitated_count": b.touchdown_unblown.peak_levitated_count,
+                "cloud_top_at_peak_m": b.touchdown_unblown.cloud_top_at_peak_m,
+                "scale_height_m": b.touchdown_unblown.scale_height_m,
+            }),
+        );
+        Ok(v)
     }
 }
 
@@ -337,18 +463,38 @@ impl Atlas {
         })
     }
 
-    /// Answers a touchdown (after its validation against the configuration's limits).
+    /// Whether this is a blown-bed atlas (its last axis [`CUTOFF_AXIS`]).
+    pub fn has_cutoff_axis(&self) -> bool {
+        self.header
+            .axes
+            .last()
+            .is_some_and(|a| a.name == CUTOFF_AXIS)
+    }
+
+    /// The hash of a blown-bed atlas's plume configuration ([`plume_hash`]).
+    pub fn plume_config_hash(&self) -> Option<&str> {
+        self.header.metadata.get("plume_config_hash")?.as_str()
+    }
+
+    /// Answers a touchdown (after its validation against the configuration's limits); a
+    /// blown-bed atlas needs the cut-off altitude `cutoff_altitude_m`, another ignores it.
     pub fn answer_touchdown(
         &self,
         cfg: &LandingConfig,
         td: &Touchdown,
         o: &Overrides,
+        cutoff_altitude_m: Option<f64>,
     ) -> Result<Answer, AtlasError> {
         let mut point = touchdown_point(cfg, td, o);
+        if self.has_cutoff_axis() {
+            point.push(cutoff_altitude_m.ok_or(AtlasError::AxisNotGiven {
+                axis: CUTOFF_AXIS.into(),
+            })?);
+        }
         // An atlas of level discs answers a disc within its tilt tolerance as level, and the
         // azimuth of a level disc's tilt means nothing.
         let axes = &self.header.axes;
-        if axes.len() == AXES.len() && axes[2].values == [0.0] {
+        if axes.len() >= AXES.len() && axes[2].values == [0.0] {
             point[3] = axes[3].values[0];
         }
         self.answer(&point)

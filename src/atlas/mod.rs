@@ -68,6 +68,12 @@ pub enum AtlasError {
     /// The query lies outside the grid.
     #[error(transparent)]
     OutOfRange(#[from] OutOfRange),
+    /// The atlas has an axis the query did not give.
+    #[error("the atlas has a {axis} axis: the query must give it")]
+    AxisNotGiven {
+        /// The axis.
+        axis: String,
+    },
     /// The cases cannot make an atlas.
     #[error("{0}")]
     Build(String),

@@ -209,14 +209,20 @@ impl Writes<'_> {
             t_s,
         )?;
         if let Some(c) = crater {
-            if let Some(id) = self.crater_id {
-                self.out.write_msg(id, ns_from_s(t_s), &c)?;
-            }
-            self.craters.push(CraterRow {
-                bag_time_s: t_s - self.t0_s,
-                message: c,
-            });
+            self.crater(c, t_s)?;
         }
+        Ok(())
+    }
+
+    /// Writes a crater at `t_s`.
+    fn crater(&mut self, c: CraterPrediction, t_s: f64) -> Result<(), BagError> {
+        if let Some(id) = self.crater_id {
+            self.out.write_msg(id, ns_from_s(t_s), &c)?;
+        }
+        self.craters.push(CraterRow {
+            bag_time_s: t_s - self.t0_s,
+            message: c,
+        });
         Ok(())
     }
 
@@ -588,6 +594,9 @@ impl ReplayPlan {
                     path,
                     predictor.config(),
                     &cfg.predictor_config.display().to_string(),
+                    crate::ros::plume::bed_plume(cfg)
+                        .map_err(BagError::Other)?
+                        .as_ref(),
                 )
                 .map_err(BagError::Other)?,
             ),
@@ -662,9 +671,15 @@ impl ReplayPlan {
                         let Some(job) = gate.start(d) else {
                             return Ok(());
                         };
-                        match atlas.as_ref().map(|a| a.answer(&job)) {
-                            Some(Ok(outcome)) => {
+                        let answer = atlas
+                            .as_ref()
+                            .map(|a| a.answer_blown(&job, descent().as_deref(), &cfg.frame_id));
+                        match answer {
+                            Some(Ok((outcome, crater))) => {
                                 writes.outcome(&job, &outcome, d)?;
+                                if let Some(c) = crater {
+                                    writes.crater(c, d)?;
+                                }
                                 if refine_with_dem {
                                     dem.submit(
                                         DemJob::new(job, "refined by the DEM", descent()),

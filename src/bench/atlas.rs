@@ -58,7 +58,7 @@ pub fn time_queries(file: &Path, queries: usize) -> Result<QueryTiming, AtlasErr
             .collect();
         let (td, o) = case_touchdown(&cfg, &point);
         let t = Instant::now();
-        let a = atlas.answer_touchdown(&cfg, &td, &o)?;
+        let a = atlas.answer_touchdown(&cfg, &td, &o, None)?;
         interp.push(t.elapsed().as_secs_f64());
         let v = atlas.touchdown_json(&td, &a, 0.0);
         std::hint::black_box(&v);

@@ -65,6 +65,9 @@ pub enum AtlasCommand {
         file: PathBuf,
         #[command(flatten)]
         touchdown: TouchdownArgs,
+        /// A blown-bed atlas's engine cut-off altitude (nozzle exit), m.
+        #[arg(long)]
+        cutoff_altitude_m: Option<f64>,
         /// Print the whole answer as JSON instead of a summary.
         #[arg(long)]
         json: bool,
@@ -119,11 +122,12 @@ pub fn run(a: AtlasArgs) -> Result<()> {
         AtlasCommand::Query {
             file,
             touchdown,
+            cutoff_altitude_m,
             json,
         } => {
             let atlas = Atlas::load(&file)?;
             let cfg = atlas.landing_config()?;
-            let v = answer(&atlas, &cfg, &touchdown)?;
+            let v = answer(&atlas, &cfg, &touchdown, cutoff_altitude_m)?;
             if json {
                 println!("{}", serde_json::to_string_pretty(&v)?);
             } else {
@@ -149,8 +153,14 @@ pub fn run(a: AtlasArgs) -> Result<()> {
     Ok(())
 }
 
-/// The atlas's answer for the touchdown flags, as JSON (shared with `predict --atlas`).
-pub fn answer(atlas: &Atlas, cfg: &LandingConfig, t: &TouchdownArgs) -> Result<serde_json::Value> {
+/// The atlas's answer for the touchdown flags (and a blown-bed atlas's cut-off altitude), as
+/// JSON (shared with `predict --atlas`).
+pub fn answer(
+    atlas: &Atlas,
+    cfg: &LandingConfig,
+    t: &TouchdownArgs,
+    cutoff_altitude_m: Option<f64>,
+) -> Result<serde_json::Value> {
     let start = Instant::now();
     let td = t.touchdown(cfg)?;
     td.validate(&cfg.touchdown)?;
@@ -158,7 +168,7 @@ pub fn answer(atlas: &Atlas, cfg: &LandingConfig, t: &TouchdownArgs) -> Result<s
         dust_stiffness_n_per_m: t.dust_stiffness,
     };
     o.validate()?;
-    let a = atlas.answer_touchdown(cfg, &td, &o)?;
+    let a = atlas.answer_touchdown(cfg, &td, &o, cutoff_altitude_m)?;
     Ok(atlas.touchdown_json(&td, &a, start.elapsed().as_secs_f64()))
 }
 
@@ -179,9 +189,22 @@ pub fn summary(v: &serde_json::Value) -> String {
         ("flight_time_s", "flight time", 1.0, "s"),
         ("lander_penetration_m", "disc sank", 1e3, "mm"),
         ("lander_slide_m", "disc slid", 1e3, "mm"),
+        ("crater_depth_m", "crater depth (blown bed)", 1e3, "mm"),
+        ("crater_radius_m", "crater radius", 1e3, "mm"),
+        (
+            "unblown.cloud_top_at_peak_m",
+            "un-blown bed's cloud top",
+            1e3,
+            "mm",
+        ),
     ] {
-        let x = v[key].as_f64().unwrap_or(f64::NAN) * scale;
-        let sd = v[format!("{key}_stddev")].as_f64().unwrap_or(f64::NAN) * scale;
+        let get = |k: &str| lunar_dust::atlas::layout::get(v, k).and_then(|x| x.as_f64());
+        // The crater's lines only from a blown-bed atlas.
+        if (key.starts_with("crater") || key.starts_with("unblown")) && get(key).is_none() {
+            continue;
+        }
+        let x = get(key).unwrap_or(f64::NAN) * scale;
+        let sd = get(&format!("{key}_stddev")).unwrap_or(f64::NAN) * scale;
         s += &format!("  {label:<26} {x:>10.3} ± {sd:<10.3} {unit}\n");
     }
     s

@@ -105,7 +105,7 @@ fn from_atlas(
     atlas
         .check_config(cfg, &a.config.display().to_string())
         .with_context(|| format!("atlas {}", file.display()))?;
-    let v = super::atlas::answer(&atlas, cfg, &a.touchdown)?;
+    let v = super::atlas::answer(&atlas, cfg, &a.touchdown, None)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {

@@ -522,7 +522,11 @@ pub async fn run_with(
     let mut atlas_load = cfg.atlas.clone().map(|path| {
         let landing = landing.clone();
         let what = cfg.predictor_config.display().to_string();
-        tokio::task::spawn_blocking(move || AtlasPath::load(&path, &landing, &what))
+        let node_cfg = cfg.clone();
+        tokio::task::spawn_blocking(move || {
+            let plume = crate::ros::plume::bed_plume(&node_cfg)?;
+            AtlasPath::load(&path, &landing, &what, plume.as_ref())
+        })
     });
     let slot = Arc::new((Mutex::new(Slot::default()), Condvar::new()));
     // What-ifs with feedback and cancel on ~/predict_touchdown.
@@ -686,8 +690,11 @@ pub async fn run_with(
             // The blown-bed path's descent so far (None without one).
             let descent = || plume.as_ref().and_then(|p| p.descent());
             if let Some(c) = gate.start(s_from_ns($now_ns)) {
-                match atlas.as_ref().map(|a| a.answer(&c)) {
-                    Some(Ok(outcome)) => {
+                match atlas
+                    .as_ref()
+                    .map(|a| a.answer_blown(&c, descent().as_deref(), &cfg.frame_id))
+                {
+                    Some(Ok((outcome, crater))) => {
                         let wall = outcome.prediction.as_ref().map_or(0.0, |p| p.wall_time_s);
                         diag.succeeded(
                             DustPrediction::SOURCE_ATLAS,
@@ -698,6 +705,9 @@ pub async fn run_with(
                         match outcome_messages(&c, &outcome, &cfg.frame_id) {
                             Ok((msg, hist)) => publish(msg, hist),
                             Err(status) => publish_status(status),
+                        }
+                        if let Some(crater) = crater {
+                            publish_crater(crater);
                         }
                         if live.refine_with_dem {
                             to_dem(DemJob::new(c, "refined by the DEM", descent()));

@@ -79,7 +79,7 @@ impl DemJob {
             (Some(descent), Some(cfg)) => {
                 let b = predict_blown_with(predictor, cfg, descent, Some(&c.touchdown), progress)
                     .map_err(|e| format!("the blown bed: {e}"))?;
-                let crater = crater_message(c, &b, descent.len(), frame_id);
+                let crater = crater_message(c, &b, descent, frame_id);
                 Ok(DemAnswer {
                     prediction: b.touchdown,
                     crater: Some(crater),
@@ -96,11 +96,21 @@ impl DemJob {
     }
 }
 
-/// The crater message of `b`, the blown-bed prediction of `c` over `instants` thrust instants.
+/// The nozzle-exit altitude of the engine's cut in `descent`: its newest powered instant's
+/// (None: the engine never fired).
+pub fn cutoff_altitude_m(descent: &[DescentSample]) -> Option<f64> {
+    descent
+        .iter()
+        .rev()
+        .find(|s| s.thrust_n > 0.0)
+        .map(|s| s.altitude_m)
+}
+
+/// The crater message of `b`, the blown-bed prediction of `c` over `descent`.
 pub fn crater_message(
     c: &Candidate,
     b: &BlownPrediction,
-    instants: usize,
+    descent: &[DescentSample],
     frame_id: &str,
 ) -> CraterPrediction {
     let count = |n: usize| u32::try_from(n).unwrap_or(u32::MAX);
@@ -112,7 +122,9 @@ pub fn crater_message(
         },
         touchdown_velocity: c.velocity,
         attitude: c.attitude,
-        descent_instants: count(instants),
+        source: CraterPrediction::SOURCE_DEM,
+        descent_instants: count(descent.len()),
+        cutoff_altitude_m: cutoff_altitude_m(descent).unwrap_or(f64::NAN),
         start_altitude_m: b.start_altitude_m,
         contact_time_s: s.last().map_or(f64::NAN, |x| x.time_s),
         blown_time_s: b.blown_time_s,
@@ -120,6 +132,8 @@ pub fn crater_message(
         crater_depth_m: b.crater_depth_m,
         crater_centre_depth_m: b.crater_centre_depth_m,
         crater_radius_m: b.crater_radius_m,
+        crater_depth_m_stddev: f64::NAN,
+        crater_radius_m_stddev: f64::NAN,
         crater_reaches_edge: b.crater_reaches_edge,
         bed_width_m: b.bed_width_m,
         grains_total: count(b.grains),

@@ -8,8 +8,8 @@ use std::collections::BTreeMap;
 use super::config::{NodeConfig, Thresholds};
 use super::input::{Candidate, InputRules, Inputs, Refusal, Rejection, differs, kinds};
 use super::msgs::{
-    DustPrediction, Header, HeightHistogram, PredictorStatus, QuaternionStamped, Range, Stddevs,
-    TwistStamped, WrenchStamped,
+    CraterPrediction, DustPrediction, Header, HeightHistogram, PredictorStatus, QuaternionStamped,
+    Range, Stddevs, TwistStamped, WrenchStamped,
 };
 use crate::atlas::Atlas;
 use crate::config::{LandingConfig, Touchdown};
@@ -450,12 +450,22 @@ pub struct AtlasPath {
     atlas: Atlas,
     cfg: LandingConfig,
     index: [usize; 4],
+    /// A blown-bed atlas's crater values: depth, centre depth, radius, grains handed off, the
+    /// gas's start altitude and time on the bed, and the un-blown touchdown's peak count,
+    /// highest grain and cloud top.
+    crater: Option<[usize; 9]>,
 }
 
 impl AtlasPath {
     /// Loads `path`, refusing an atlas built from another configuration than `cfg` (read from
-    /// `what`).
-    pub fn load(path: &std::path::Path, cfg: &LandingConfig, what: &str) -> Result<Self, String> {
+    /// `what`). A blown-bed atlas needs `plume`, the node's plume configuration on its blown-bed
+    /// path, to be the one it was built from.
+    pub fn load(
+        path: &std::path::Path,
+        cfg: &LandingConfig,
+        what: &str,
+        plume: Option<&crate::plume::config::PlumeConfig>,
+    ) -> Result<Self, String> {
         let atlas = Atlas::load(path).map_err(|e| e.to_string())?;
         atlas
             .check_config(cfg, what)
@@ -471,10 +481,41 @@ impl AtlasPath {
             key("scale_height_m")?,
             key("cloud_top_at_peak_m")?,
         ];
+        let crater = if atlas.has_cutoff_axis() {
+            let Some(plume) = plume else {
+                return Err(format!(
+                    "atlas {}: a blown-bed atlas (its {} axis) needs the blown-bed path (plume_with_bed)",
+                    path.display(),
+                    crate::atlas::landing::CUTOFF_AXIS
+                ));
+            };
+            let given = crate::atlas::landing::plume_hash(plume);
+            if atlas.plume_config_hash() != Some(given.as_str()) {
+                return Err(format!(
+                    "atlas {}: built from plume configuration {}, not from the node's plume_config ({given}): rebuild it or use the one it names",
+                    path.display(),
+                    atlas.plume_config_hash().unwrap_or("(none)")
+                ));
+            }
+            Some([
+                key("crater_depth_m")?,
+                key("crater_centre_depth_m")?,
+                key("crater_radius_m")?,
+                key("grains_handed_off")?,
+                key("bed_start_altitude_m")?,
+                key("blown_time_s")?,
+                key("unblown.peak_levitated_count")?,
+                key("unblown.max_height_m")?,
+                key("unblown.cloud_top_at_peak_m")?,
+            ])
+        } else {
+            None
+        };
         Ok(AtlasPath {
             atlas,
             cfg: cfg.clone(),
             index,
+            crater,
         })
     }
 
@@ -485,28 +526,86 @@ impl AtlasPath {
 
     /// The atlas's answer for `job`, or why it has none (a point outside the grid).
     pub fn answer(&self, job: &Candidate) -> Result<Outcome, String> {
+        self.answer_blown(job, None, "").map(|(o, _)| o)
+    }
+
+    /// The atlas's answer for `job` and, from a blown-bed atlas, its crater (headline figures
+    /// with their standard deviations) for the engine cut at `descent`'s newest powered
+    /// instant; or why it has none (outside the grid, or no thrust yet for a blown-bed atlas).
+    pub fn answer_blown(
+        &self,
+        job: &Candidate,
+        descent: Option<&[crate::plume::descent::DescentSample]>,
+        frame_id: &str,
+    ) -> Result<(Outcome, Option<CraterPrediction>), String> {
         let t = std::time::Instant::now();
         let none = crate::predict::Overrides::default();
+        let cutoff = descent.and_then(super::blown::cutoff_altitude_m);
+        if self.crater.is_some() && cutoff.is_none() {
+            return Err("no thrust yet: the blown-bed atlas needs the engine's cut".into());
+        }
         let a = self
             .atlas
-            .answer_touchdown(&self.cfg, &job.touchdown, &none)
+            .answer_touchdown(&self.cfg, &job.touchdown, &none, cutoff)
             .map_err(|e| format!("outside the atlas ({e})"))?;
+        let wall = t.elapsed().as_secs_f64();
         let p = self
             .atlas
-            .prediction(&job.touchdown, &a, t.elapsed().as_secs_f64())
+            .prediction(&job.touchdown, &a, wall)
             .map_err(|e| e.to_string())?;
+        let crater = self.crater.map(|[d, cd, r, h, st, bt, un, uh, uc]| {
+            let count = |i: usize| a.mean[i].round().clamp(0.0, f64::from(u32::MAX)) as u32;
+            CraterPrediction {
+                header: Header {
+                    stamp: job.stamp,
+                    frame_id: frame_id.to_string(),
+                },
+                touchdown_velocity: job.velocity,
+                attitude: job.attitude,
+                source: CraterPrediction::SOURCE_ATLAS,
+                descent_instants: descent.map_or(0, |d| u32::try_from(d.len()).unwrap_or(u32::MAX)),
+                cutoff_altitude_m: cutoff.unwrap_or(f64::NAN),
+                start_altitude_m: a.mean[st],
+                contact_time_s: f64::NAN,
+                blown_time_s: a.mean[bt],
+                contact_speed_mps: f64::NAN,
+                crater_depth_m: a.mean[d],
+                crater_centre_depth_m: a.mean[cd],
+                crater_radius_m: a.mean[r],
+                crater_depth_m_stddev: a.stddev(d),
+                crater_radius_m_stddev: a.stddev(r),
+                crater_reaches_edge: false,
+                bed_width_m: f64::NAN,
+                grains_total: u32::try_from(p.grains_total).unwrap_or(u32::MAX),
+                grains_handed_off: count(h),
+                handoff_angle_median_deg: f64::NAN,
+                handoff_speed_median_mps: f64::NAN,
+                peak_levitated_count_unblown: count(un),
+                max_height_m_unblown: a.mean[uh],
+                cloud_top_at_peak_m_unblown: a.mean[uc],
+                wall_time_s: wall,
+                ..Default::default()
+            }
+        });
         let [h, n, s, c] = self.index;
-        Ok(Outcome {
-            prediction: Ok(p),
-            source: DustPrediction::SOURCE_ATLAS,
-            stddevs: Stddevs {
-                max_height_m: a.stddev(h),
-                peak_levitated_count: a.stddev(n),
-                scale_height_m: a.stddev(s),
-                cloud_top_at_peak_m: a.stddev(c),
+        Ok((
+            Outcome {
+                prediction: Ok(p),
+                source: DustPrediction::SOURCE_ATLAS,
+                stddevs: Stddevs {
+                    max_height_m: a.stddev(h),
+                    peak_levitated_count: a.stddev(n),
+                    scale_height_m: a.stddev(s),
+                    cloud_top_at_peak_m: a.stddev(c),
+                },
+                note: cutoff
+                    .filter(|_| crater.is_some())
+                    .map_or(String::new(), |c| {
+                        format!("on the bed blown with the engine cut at {c:.2} m")
+                    }),
             },
-            note: String::new(),
-        })
+            crater,
+        ))
     }
 }
 

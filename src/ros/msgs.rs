@@ -417,8 +417,12 @@ pub struct CraterPrediction {
     pub touchdown_velocity: Vector3,
     /// As both touchdowns used.
     pub attitude: Quaternion,
-    /// Thrust instants of the descent the bed was blown by.
+    /// [`CraterPrediction::SOURCE_DEM`] or [`CraterPrediction::SOURCE_ATLAS`].
+    pub source: u8,
+    /// Thrust instants of the descent so far.
     pub descent_instants: u32,
+    /// Nozzle-exit altitude of the engine's cut (the newest powered instant's), m.
+    pub cutoff_altitude_m: f64,
     /// Nozzle-exit altitude where the gas began to act on the bed, m.
     pub start_altitude_m: f64,
     /// The footpads' contact, s on the descent's clock.
@@ -433,6 +437,10 @@ pub struct CraterPrediction {
     pub crater_centre_depth_m: f64,
     /// Crater radius at contact, m.
     pub crater_radius_m: f64,
+    /// An atlas answer's standard deviation of the depth, m (NaN for a DEM run).
+    pub crater_depth_m_stddev: f64,
+    /// An atlas answer's standard deviation of the radius, m (NaN for a DEM run).
+    pub crater_radius_m_stddev: f64,
     /// The crater reaches the bed's edge (its radius is a lower bound).
     pub crater_reaches_edge: bool,
     /// The bed's inner width, m.
@@ -467,6 +475,13 @@ pub struct CraterPrediction {
     pub cloud_top_at_peak_m_unblown: f64,
     /// The blowing and both touchdowns, s.
     pub wall_time_s: f64,
+}
+
+impl CraterPrediction {
+    /// Blown in the DEM.
+    pub const SOURCE_DEM: u8 = 0;
+    /// Interpolated in a blown-bed atlas.
+    pub const SOURCE_ATLAS: u8 = 1;
 }
 
 /// The standard deviations of an atlas answer's headline figures.

@@ -105,6 +105,17 @@ pub fn plume_path(
     ))
 }
 
+/// The plume configuration of `node`'s blown-bed path as its file says (without the node's
+/// ejecta numerics: a blown-bed atlas is checked against it); None without a blown-bed path.
+pub fn bed_plume(node: &NodeConfig) -> Result<Option<PlumeConfig>, String> {
+    match (&node.plume_config, node.plume_with_bed) {
+        (Some(path), true) => PlumeConfig::load(path)
+            .map(Some)
+            .map_err(|e| format!("plume_config: {e}")),
+        _ => Ok(None),
+    }
+}
+
 /// Loads `node.plume_config`; None if the node has no plume path.
 pub fn load_plume_path(node: &NodeConfig) -> Result<Option<(PlumeTrack, PlumeSolver)>, String> {
     let Some(path) = &node.plume_config else {

@@ -381,7 +381,9 @@ class CraterPrediction_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::CraterP
     header: Header_ = field(default_factory=Header_)
     touchdown_velocity: Vector3_ = field(default_factory=Vector3_)
     attitude: Quaternion_ = field(default_factory=Quaternion_)
+    source: uint8 = 0
     descent_instants: uint32 = 0
+    cutoff_altitude_m: float64 = 0.0
     start_altitude_m: float64 = 0.0
     contact_time_s: float64 = 0.0
     blown_time_s: float64 = 0.0
@@ -389,6 +391,8 @@ class CraterPrediction_(IdlStruct, typename="lunar_dust_msgs::msg::dds_::CraterP
     crater_depth_m: float64 = 0.0
     crater_centre_depth_m: float64 = 0.0
     crater_radius_m: float64 = 0.0
+    crater_depth_m_stddev: float64 = 0.0
+    crater_radius_m_stddev: float64 = 0.0
     crater_reaches_edge: bool = False
     bed_width_m: float64 = 0.0
     grains_total: uint32 = 0
