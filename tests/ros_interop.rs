@@ -1259,9 +1259,9 @@ fn bad_thrusts_are_refused_and_the_node_keeps_answering() {
 /// The blown-bed path end to end: a Cyclone DDS peer plays a sample bag with its clock to the
 /// node (`plume_with_bed`, no atlas: every due input goes to the DEM when it is free). Each
 /// crater the node publishes on `/dust/crater` is, field for field but wall time, what the
-/// library predicts for the thrust instants it names (read from the bag by `bag::thrust`), and
-/// the touchdown the node publishes beside it (same header) on `/dust/prediction` is that
-/// bed's.
+/// library predicts for the thrust instants it names (read by `bag::thrust` from the node's
+/// recording, which holds each input at the node's clock reading), and the touchdown the node
+/// publishes beside it (same header) on `/dust/prediction` is that bed's.
 #[test]
 fn the_node_publishes_the_blown_bed_s_crater_beside_its_touchdown() {
     if std::env::var_os("LUNAR_DUST_IN_NETNS").is_none() {
@@ -1272,8 +1272,15 @@ fn the_node_publishes_the_blown_bed_s_crater_beside_its_touchdown() {
     }
     let bag = "bags/descent-vertical-2mps.mcap";
     let config = "tests/data/node_tiny_bed.yaml";
+    let dir =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("blown-node-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The node's recording holds each input at the clock reading the node took it at (an
+    // instant's /clock and its inputs travel on separate topics, so under load an input may
+    // beat its clock): the descent the node had is read from it.
+    let rec = dir.join("run.mcap");
     let domain = netns::domain();
-    let mut node = start_node_with(config, domain, &["-p", "use_sim_time:=true"]);
+    let mut node = start_node_recording(config, domain, Some(&rec), &["-p", "use_sim_time:=true"]);
     // The clock goes on long enough after the bag for the last run to end.
     let report = player_report(start_player(domain, bag, 20.0));
     stop_node(&mut node);
@@ -1298,8 +1305,7 @@ fn the_node_publishes_the_blown_bed_s_crater_beside_its_touchdown() {
             beside["message"]
         );
         if k == 0 || k + 1 == craters.len() {
-            let (expected, touchdown) =
-                common::library_crater(Path::new(bag), Path::new(config), c);
+            let (expected, touchdown) = common::library_crater(&rec, Path::new(config), c);
             if let Some(d) =
                 common::first_difference(c, &expected, &format!("crater {k}"), &["wall_time_s"])
             {
