@@ -451,35 +451,9 @@ fn fly_from(
     let speed = v.norm();
     let mut range = horizontal(&s.position_m);
     if escaped {
-        // Ballistic over a flat Moon: z(t) = z0 + vz t - g t^2 / 2 until z = 0.
-        let g = cfg.gravity_mps2;
-        let z0 = s.position_m.z;
-        let t_land = (v.z + (v.z * v.z + 2.0 * g * z0).sqrt()) / g;
-        let land = s.position_m + Vec3::new(v.x, v.y, 0.0) * t_land;
-        range = horizontal(&land);
-        peak = peak.max(
-            z0 + if v.z > 0.0 {
-                v.z * v.z / (2.0 * g)
-            } else {
-                0.0
-            },
-        );
-        // Time in each band inside the capture radius: sampled along the arc.
-        let samples = 400;
-        let dt = t_land / samples as f64;
-        for k in 0..samples {
-            let t = (k as f64 + 0.5) * dt;
-            let p = s.position_m + v * t + Vec3::new(0.0, 0.0, -0.5 * g * t * t);
-            if horizontal(&p) > n.capture_radius_m {
-                if v.x * (p.x - centre.x) + v.y * (p.y - centre.y) > 0.0 {
-                    break;
-                }
-                continue;
-            }
-            if let Some(b) = band_of(edges, p.z) {
-                band_time[b] += dt;
-            }
-        }
+        let (r, apex) = ballistic_tail(cfg, centre, &s, &mut band_time);
+        range = r;
+        peak = peak.max(apex);
     }
     Ok(Flight {
         parcel: *parcel,
@@ -492,6 +466,80 @@ fn fly_from(
         band_time_s: band_time,
         truncated,
     })
+}
+
+/// The ballistic rest of a flight from `s` over a flat Moon, in vacuum: `z(t) = z0 + vz·t −
+/// g·t²/2` until `z = 0`. Returns where it lands (its horizontal distance from `centre`, the
+/// point under the nozzle) and its highest point, and adds to `band_time` the time it spends in
+/// each height band within the capture radius (sampled along the arc).
+fn ballistic_tail(
+    cfg: &PlumeConfig,
+    centre: Vec3,
+    s: &GrainState,
+    band_time: &mut [f64],
+) -> (f64, f64) {
+    let n = &cfg.ejecta;
+    let horizontal = |p: &Vec3| (p.x - centre.x).hypot(p.y - centre.y);
+    let v = s.velocity_mps;
+    let g = cfg.gravity_mps2;
+    let z0 = s.position_m.z;
+    let t_land = (v.z + (v.z * v.z + 2.0 * g * z0).sqrt()) / g;
+    let land = s.position_m + Vec3::new(v.x, v.y, 0.0) * t_land;
+    let apex = z0
+        + if v.z > 0.0 {
+            v.z * v.z / (2.0 * g)
+        } else {
+            0.0
+        };
+    let samples = 400;
+    let dt = t_land / samples as f64;
+    for k in 0..samples {
+        let t = (k as f64 + 0.5) * dt;
+        let p = s.position_m + v * t + Vec3::new(0.0, 0.0, -0.5 * g * t * t);
+        if horizontal(&p) > n.capture_radius_m {
+            if v.x * (p.x - centre.x) + v.y * (p.y - centre.y) > 0.0 {
+                break;
+            }
+            continue;
+        }
+        if let Some(b) = band_of(&n.height_bands_m, p.z) {
+            band_time[b] += dt;
+        }
+    }
+    (horizontal(&land), apex)
+}
+
+/// A grain of `diameter_m` flown from `start` in vacuum (the engine off) over a flat Moon: its
+/// launch is `start`'s velocity, its range measured from `centre`, the point under the nozzle.
+pub fn fly_ballistic(
+    cfg: &PlumeConfig,
+    diameter_m: f64,
+    start: GrainState,
+    centre: Vec3,
+) -> Flight {
+    let v = start.velocity_mps;
+    let mut band_time = vec![0.0; cfg.ejecta.height_bands_m.len() - 1];
+    let (range_m, peak_height_m) = ballistic_tail(cfg, centre, &start, &mut band_time);
+    let g = cfg.gravity_mps2;
+    // Energy: the landing speed is the fastest of the arc.
+    let landing_speed =
+        v.x.hypot(v.y)
+            .hypot((v.z * v.z + 2.0 * g * start.position_m.z).sqrt());
+    Flight {
+        parcel: Parcel {
+            diameter_m,
+            mass_rate_kg_per_s: 0.0,
+            launch_m: start.position_m,
+        },
+        escaped: true,
+        launch_angle_deg: v.z.atan2(v.x.hypot(v.y)).to_degrees(),
+        launch_speed_mps: v.norm(),
+        max_speed_mps: v.norm().max(landing_speed),
+        range_m,
+        peak_height_m,
+        band_time_s: band_time,
+        truncated: false,
+    }
 }
 
 /// A mass-weighted quantile of `(value, weight)` pairs (`q` in `[0, 1]`); None if no weight.
@@ -644,5 +692,39 @@ impl Ejecta {
             height_band_edges_m: edges,
             grains_per_height_band: grains,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plume::config::CHANGE4_YAML;
+
+    /// A grain thrown from the ground at 45 degrees in vacuum lands `v²/g` away, rises to
+    /// `v²/(4g)`, lands as fast as it left, and is counted in the bands it crosses within the
+    /// capture radius for as long as the parabola says.
+    #[test]
+    fn a_ballistic_grain_follows_the_parabola() {
+        let cfg = PlumeConfig::from_yaml(CHANGE4_YAML, "change4").unwrap();
+        let (v, g) = (3.0_f64, cfg.gravity_mps2);
+        let c = std::f64::consts::FRAC_1_SQRT_2;
+        let start = GrainState {
+            position_m: Vec3::zeros(),
+            velocity_mps: Vec3::new(v * c, 0.0, v * c),
+        };
+        let f = fly_ballistic(&cfg, 1e-2, start, Vec3::zeros());
+        assert!(f.escaped && !f.truncated);
+        assert!((f.range_m - v * v / g).abs() < 1e-12 * v * v / g);
+        assert!((f.peak_height_m - v * v / (4.0 * g)).abs() < 1e-12);
+        assert!((f.launch_angle_deg - 45.0).abs() < 1e-12);
+        assert!((f.max_speed_mps - v).abs() < 1e-12);
+        // The whole flight, 2 vz / g, lies inside the capture radius: the band times add up to it.
+        let total: f64 = f.band_time_s.iter().sum();
+        let flight_s = 2.0 * v * c / g;
+        assert!(cfg.ejecta.capture_radius_m > f.range_m);
+        assert!(
+            (total - flight_s).abs() < 1e-9 * flight_s,
+            "{total} against {flight_s}"
+        );
     }
 }

@@ -23,7 +23,7 @@
 use crate::dem::{BodyId, DemError, Motion, Vec3, World};
 use crate::plume::config::PlumeConfig;
 use crate::plume::drag::{DragError, DragLaw, Sphere};
-use crate::plume::ejecta::{Flight, GrainState, fly_grain, gas_force_on_grain_n};
+use crate::plume::ejecta::{Flight, GrainState, fly_ballistic, fly_grain, gas_force_on_grain_n};
 use crate::plume::gas::{GasField, Plume};
 use crate::plume::steady::SteadyError;
 use crate::plume::wall_jet::WallJet;
@@ -374,7 +374,7 @@ pub fn hand_off(
         };
         let flight = match jet {
             Some(jet) => fly_grain(cfg, jet, d, grain_density_kg_per_m3, start)?,
-            None => ballistic(cfg.gravity_mps2, d, start),
+            None => fly_ballistic(cfg, d, start, Vec3::zeros()),
         };
         out.push(Handoff {
             time_s,
@@ -390,35 +390,6 @@ pub fn hand_off(
         retired[id.0 as usize] = true;
     }
     Ok(out)
-}
-
-/// A ballistic flight over a flat Moon from `start` (no gas).
-fn ballistic(gravity_mps2: f64, diameter_m: f64, start: GrainState) -> Flight {
-    let (p, v, g) = (start.position_m, start.velocity_mps, gravity_mps2);
-    let t = (v.z + (v.z * v.z + 2.0 * g * p.z).sqrt()) / g;
-    let land = p + Vec3::new(v.x, v.y, 0.0) * t;
-    Flight {
-        parcel: crate::plume::ejecta::Parcel {
-            diameter_m,
-            mass_rate_kg_per_s: 0.0,
-            launch_m: p,
-        },
-        escaped: true,
-        launch_angle_deg: v.z.atan2(v.x.hypot(v.y)).to_degrees(),
-        launch_speed_mps: v.norm(),
-        max_speed_mps: v
-            .norm()
-            .max(v.x.hypot(v.y).hypot((v.z * v.z + 2.0 * g * p.z).sqrt())),
-        range_m: land.x.hypot(land.y),
-        peak_height_m: p.z
-            + if v.z > 0.0 {
-                v.z * v.z / (2.0 * g)
-            } else {
-                0.0
-            },
-        band_time_s: Vec::new(),
-        truncated: false,
-    }
 }
 
 /// The crater about the point under the nozzle: the bed's mean surface in rings against the
