@@ -20,6 +20,8 @@ fn build(dt: f64, kn: f64, beta_s: f64) -> World {
             friction_coefficient: 0.3,
             normal_damping_ratio: 0.7,
             tangential_damping_ratio: beta_s,
+            rolling_friction_coefficient: 0.0,
+            rolling_damping_ratio: 0.0,
         })
         .unwrap();
     for wall in Wall::container(Vec3::zeros(), Vec3::new(0.02, 0.02, 1.0), true, mat) {

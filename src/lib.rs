@@ -39,6 +39,8 @@
 //!         friction_coefficient: 0.3,
 //!         normal_damping_ratio: 0.7,
 //!         tangential_damping_ratio: 0.0,
+//!         rolling_friction_coefficient: 0.0,
+//!         rolling_damping_ratio: 0.0,
 //!     })
 //!     .unwrap();
 //! world.add_wall(Wall::plane("floor", Vec3::zeros(), Vec3::z(), dust)).unwrap();

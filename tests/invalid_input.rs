@@ -106,6 +106,8 @@ fn a_step_above_the_stable_bound_is_refused() {
     let m = w
         .add_material(Material {
             tangential_damping_ratio: 0.0,
+            rolling_friction_coefficient: 0.0,
+            rolling_damping_ratio: 0.0,
             ..material(0.7, 0.0, 0.3)
         })
         .unwrap();

@@ -69,6 +69,8 @@ fn symmetric_top_precesses_at_the_euler_rate() {
     let mat = w
         .add_material(Material {
             tangential_damping_ratio: 0.0,
+            rolling_friction_coefficient: 0.0,
+            rolling_damping_ratio: 0.0,
             ..common::dust()
         })
         .unwrap();

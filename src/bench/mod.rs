@@ -143,6 +143,8 @@ pub fn settle_world(n: usize) -> DemResult<World> {
         friction_coefficient: 0.3,
         normal_damping_ratio: 0.7,
         tangential_damping_ratio: 0.0,
+        rolling_friction_coefficient: 0.0,
+        rolling_damping_ratio: 0.0,
     })?;
     for wall in Wall::container(Vec3::zeros(), Vec3::new(BOX_M, BOX_M, 1.0), true, mat) {
         w.add_wall(wall)?;

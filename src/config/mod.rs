@@ -228,6 +228,8 @@ impl Default for LanderConfig {
                 friction_coefficient: 0.7,
                 normal_damping_ratio: 0.7,
                 tangential_damping_ratio: 0.7,
+                rolling_friction_coefficient: 0.0,
+                rolling_damping_ratio: 0.0,
             },
         }
     }

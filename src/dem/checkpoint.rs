@@ -17,16 +17,57 @@ use super::Vec3;
 use super::body::{Bodies, Spheres};
 use super::bond::Bonds;
 use super::error::{DemError, DemResult};
-use super::material::MaterialTable;
+use super::material::{MaterialTable, MaterialTableV3};
 use super::neighbor::{HistoryEntry, LevelSet};
 use super::wall::Wall;
 use super::world::{World, WorldParams};
 
 const MAGIC: &[u8; 8] = b"LDCHKPT\0";
 /// Format version; bump on any change to the stored world state (`WorldState`).
-pub const FORMAT_VERSION: u32 = 3;
-/// The previous version (no bonds, no collision groups), still read: cached beds survive.
+pub const FORMAT_VERSION: u32 = 4;
+/// The previous version (materials without rolling resistance), still read: cached beds
+/// survive.
+const FORMAT_VERSION_3: u32 = 3;
+/// The version before (no bonds, no collision groups), still read.
 const FORMAT_VERSION_2: u32 = 2;
+
+/// The world as version 3 stored it: materials without rolling resistance.
+#[derive(Deserialize)]
+struct WorldStateV3 {
+    params: WorldParams,
+    materials: MaterialTableV3,
+    walls: Vec<Wall>,
+    wall_force: Vec<Vec3>,
+    bodies: Bodies,
+    spheres: Spheres,
+    index_of: Vec<u32>,
+    bonds: Bonds,
+    pair_history: Vec<HistoryEntry>,
+    wall_history: Vec<HistoryEntry>,
+    time_s: f64,
+    steps: u64,
+    forces_valid: bool,
+}
+
+impl From<WorldStateV3> for WorldState {
+    fn from(v: WorldStateV3) -> Self {
+        WorldState {
+            params: v.params,
+            materials: v.materials.into(),
+            walls: v.walls,
+            wall_force: v.wall_force,
+            bodies: v.bodies,
+            spheres: v.spheres,
+            index_of: v.index_of,
+            bonds: v.bonds,
+            pair_history: v.pair_history,
+            wall_history: v.wall_history,
+            time_s: v.time_s,
+            steps: v.steps,
+            forces_valid: v.forces_valid,
+        }
+    }
+}
 
 /// Sphere arrays as version 2 stored them.
 #[derive(Deserialize)]
@@ -41,7 +82,7 @@ struct SpheresV2 {
 #[derive(Deserialize)]
 struct WorldStateV2 {
     params: WorldParams,
-    materials: MaterialTable,
+    materials: MaterialTableV3,
     walls: Vec<Wall>,
     wall_force: Vec<Vec3>,
     bodies: Bodies,
@@ -59,7 +100,7 @@ impl From<WorldStateV2> for WorldState {
         let n = v.spheres.kin.len();
         WorldState {
             params: v.params,
-            materials: v.materials,
+            materials: v.materials.into(),
             walls: v.walls,
             wall_force: v.wall_force,
             bodies: v.bodies,
@@ -175,11 +216,11 @@ impl World {
         let u32_at = |o: usize| u32::from_le_bytes(bytes[o..o + 4].try_into().unwrap());
         let u64_at = |o: usize| u64::from_le_bytes(bytes[o..o + 8].try_into().unwrap());
         let version = u32_at(8);
-        if version != FORMAT_VERSION && version != FORMAT_VERSION_2 {
+        if ![FORMAT_VERSION, FORMAT_VERSION_3, FORMAT_VERSION_2].contains(&version) {
             return Err(refuse(
                 origin,
                 format!(
-                    "format version {version}, this build reads {FORMAT_VERSION_2} and {FORMAT_VERSION}"
+                    "format version {version}, this build reads {FORMAT_VERSION_2} to {FORMAT_VERSION}"
                 ),
             ));
         }
@@ -210,12 +251,14 @@ impl World {
             }
         }
         let decode_err = |e: postcard::Error| refuse(origin, format!("cannot decode: {e}"));
-        let st: WorldState = if version == FORMAT_VERSION_2 {
-            postcard::from_bytes::<WorldStateV2>(payload)
+        let st: WorldState = match version {
+            FORMAT_VERSION_2 => postcard::from_bytes::<WorldStateV2>(payload)
                 .map_err(decode_err)?
-                .into()
-        } else {
-            postcard::from_bytes(payload).map_err(decode_err)?
+                .into(),
+            FORMAT_VERSION_3 => postcard::from_bytes::<WorldStateV3>(payload)
+                .map_err(decode_err)?
+                .into(),
+            _ => postcard::from_bytes(payload).map_err(decode_err)?,
         };
         Self::from_state(st).map_err(|e| refuse(origin, format!("inconsistent state: {e}")))
     }

@@ -98,6 +98,59 @@ pub fn spring_dashpot<T: Real>(
     (n.scale(fn_mag) + ft, xi_new)
 }
 
+/// Rolling-resistance parameters of one contact (or one per lane): the elastic-plastic
+/// spring-dashpot model, type C of Ai, Chen, Rotter & Ooi (2011), *Assessment of rolling
+/// resistance models in discrete element simulations*, Powder Technology 206:269.
+#[derive(Clone, Copy, Debug)]
+pub struct RollingParams<T> {
+    /// Rolling stiffness `kr = 2.25·kn·μr²·R*²`, N·m/rad (Ai et al., eq. 25).
+    pub kr: T,
+    /// Rolling dashpot `cr = 2·βr·sqrt(kr·I)`, `I = m_eff·R*²`, N·m·s/rad.
+    pub cr: T,
+    /// `μr·R*`, m: the torque's cap is this times `|Fn|`.
+    pub cap_arm: T,
+    /// `−1/kr`, rad/(N·m) (0 where `kr` is 0).
+    pub neg_inv_kr: T,
+}
+
+/// The rolling resistance of a contact (type C of Ai et al. 2011, as PFC's `rrlinear` and
+/// LAMMPS's `rolling sds`), written once for one contact or a group of lanes.
+///
+/// `n`: unit normal towards this body; `omega_rel`: this body's angular velocity minus the
+/// other's; `theta`: the stored rolling rotation (rad, a vector in the tangent plane);
+/// `fn_mag`: the normal force. The relative rolling velocity is `ω_r = ω_rel − n(ω_rel·n)` (the
+/// twist about the normal is left out). The history is first turned into the current tangent
+/// plane, keeping its length (as the tangential history, [`keep_length_factor`]), then
+/// incremented by `ω_r·dt`; `M = −kr·θ − cr·ω_r`. If `|M| > μr·R*·|Fn|` the contact rolls: `M`
+/// is scaled to the cap and the spring alone carries it, `θ = −M/kr` (the dashpot is inactive
+/// while rolling, as the tangential one while slipping). Returns the torque on this body (the
+/// other takes `−M`) and the new history.
+#[inline(always)]
+pub fn rolling_resistance<T: Real>(
+    n: V3<T>,
+    omega_rel: V3<T>,
+    theta: V3<T>,
+    fn_mag: T,
+    p: &RollingParams<T>,
+    dt: T,
+) -> (V3<T>, V3<T>) {
+    let w_roll = omega_rel - n.scale(omega_rel.dot(n));
+    let len2 = theta.dot(theta);
+    let along = theta.dot(n);
+    let proj = theta - n.scale(along);
+    let turned = proj.scale(keep_length_factor(len2, along, proj)) + w_roll.scale(dt);
+    let m_trial = turned.scale(-p.kr) - w_roll.scale(p.cr);
+    let m2 = m_trial.dot(m_trial);
+    let cap = p.cap_arm * fn_mag.abs();
+    let rolling = m2.gt(cap * cap);
+    if !T::any(rolling) {
+        return (m_trial, turned);
+    }
+    let scale = T::select(rolling, cap / m2.sqrt(), T::splat(1.0));
+    let m = m_trial.scale(scale);
+    (m, V3::select(rolling, m.scale(p.neg_inv_kr), turned))
+}
+
 /// Up to this `c = (ξ·n)²/|ξ|²` [`keep_length_factor`] uses its series: the first term left
 /// out, `5c³/16`, is then below 3.2e-19, under half an ulp of the factor (1.1e-16).
 pub const SERIES_BELOW: f64 = 1e-6;
@@ -172,6 +225,109 @@ pub fn contact_duration_tensile(kn: f64, m_eff: f64, beta: f64) -> f64 {
 mod tests {
     use super::*;
     use crate::dem::lanes::Lanes;
+
+    /// The rolling parameters of a contact of kn, μr, βr, R*, m_eff.
+    fn rolling(kn: f64, mu_r: f64, beta_r: f64, r: f64, m_eff: f64) -> RollingParams<f64> {
+        let kr = 2.25 * kn * mu_r * mu_r * r * r;
+        RollingParams {
+            kr,
+            cr: 2.0 * beta_r * (kr * m_eff * r * r).sqrt(),
+            cap_arm: mu_r * r,
+            neg_inv_kr: -1.0 / kr,
+        }
+    }
+
+    /// A steady relative rolling winds the spring up linearly (`M = −kr·ω·t`, the dashpot
+    /// adding `−cr·ω`) until the torque reaches `μr·R*·Fn`; from there it stays at the cap and
+    /// the spring holds exactly the cap's rotation. The twist about the normal is not resisted.
+    #[test]
+    fn the_rolling_torque_winds_up_to_its_cap_and_stays_there() {
+        let n = V3::new(0.0, 0.0, 1.0);
+        let (kn, mu_r, r, fn_mag, dt) = (1e5, 0.2, 1e-3, 0.5, 1e-6);
+        let p = rolling(kn, mu_r, 0.3, r, 1e-5);
+        let w = V3::new(0.0, 2.0, 0.0);
+        let cap = mu_r * r * fn_mag;
+        let mut theta = V3::new(0.0, 0.0, 0.0);
+        let mut reached = None;
+        for k in 1..=20_000 {
+            let (m, t) = rolling_resistance(n, w, theta, fn_mag, &p, dt);
+            theta = t;
+            let mag = m.dot(m).sqrt();
+            assert!(mag <= cap * (1.0 + 1e-12), "step {k}: {mag} over {cap}");
+            // Against the rolling, about the rolling axis.
+            assert!(m.y < 0.0 && m.x == 0.0 && m.z == 0.0);
+            let elastic = p.kr * 2.0 * dt * k as f64 + p.cr * 2.0;
+            if elastic < cap {
+                assert!((mag - elastic).abs() <= 1e-9 * elastic, "step {k}");
+            } else {
+                reached.get_or_insert(k);
+                assert!((mag - cap).abs() <= 1e-12 * cap);
+                assert!((theta.y - cap / p.kr).abs() <= 1e-12 * cap / p.kr);
+            }
+        }
+        assert!(reached.is_some(), "the cap was never reached");
+        // A twist about the normal meets no resistance.
+        let (m, t) = rolling_resistance(
+            n,
+            V3::new(0.0, 0.0, 5.0),
+            V3::new(0.0, 0.0, 0.0),
+            fn_mag,
+            &p,
+            dt,
+        );
+        assert_eq!((m.dot(m), t.dot(t)), (0.0, 0.0));
+    }
+
+    /// Any state: the torque never exceeds `μr·R*·|Fn|`, lies in the tangent plane, and a
+    /// group of lanes gives each lane's one-at-a-time result to the bit.
+    #[test]
+    fn the_rolling_torque_never_exceeds_its_cap_and_lanes_agree() {
+        let mut state = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        for _ in 0..2000 {
+            let nv = V3::new(next(), next(), next());
+            let n = nv.scale(1.0 / nv.dot(nv).sqrt());
+            let w = V3::new(next(), next(), next()).scale(50.0);
+            let theta = V3::new(next(), next(), next()).scale(1e-2);
+            let fn_mag = next().abs() * 2.0;
+            let p = rolling(1e5, 0.4 * next().abs(), 0.3, 2e-3, 1e-4);
+            let (m, t) = rolling_resistance(n, w, theta, fn_mag, &p, 1e-5);
+            let cap = p.cap_arm * fn_mag;
+            assert!(m.dot(m).sqrt() <= cap * (1.0 + 1e-12) + 1e-300);
+            assert!(m.dot(n).abs() <= 1e-12 * (m.dot(m).sqrt() + 1e-300));
+            assert!(t.dot(t).is_finite());
+            let lanes =
+                |v: V3<f64>| V3::new(Lanes::<4>::splat(v.x), Lanes::splat(v.y), Lanes::splat(v.z));
+            let pl = RollingParams {
+                kr: Lanes::<4>::splat(p.kr),
+                cr: Lanes::splat(p.cr),
+                cap_arm: Lanes::splat(p.cap_arm),
+                neg_inv_kr: Lanes::splat(p.neg_inv_kr),
+            };
+            let (ml, tl) = rolling_resistance(
+                lanes(n),
+                lanes(w),
+                lanes(theta),
+                Lanes::splat(fn_mag),
+                &pl,
+                Lanes::splat(1e-5),
+            );
+            for l in 0..4 {
+                assert_eq!(
+                    [
+                        ml.x.0[l], ml.y.0[l], ml.z.0[l], tl.x.0[l], tl.y.0[l], tl.z.0[l]
+                    ]
+                    .map(f64::to_bits),
+                    [m.x, m.y, m.z, t.x, t.y, t.z].map(f64::to_bits)
+                );
+            }
+        }
+    }
 
     /// A history, its projection on the tangent plane and its component along the normal.
     type Tilted = (V3<f64>, V3<f64>, f64);

@@ -12,6 +12,8 @@
 //! - friction: the smaller coefficient, `μ = min(μa, μb)` (the weaker surface slips first, as in
 //!   PFC).
 //! - damping ratios: arithmetic mean, `β = (βa + βb) / 2`.
+//! - rolling friction: the smaller coefficient, `μr = min(μra, μrb)`; its damping ratio the
+//!   mean.
 //!
 //! The damping coefficient itself is set per contact from the effective mass of the two bodies,
 //! `c = 2·β·sqrt(m_eff·k)`, `m_eff = m1·m2/(m1 + m2)` (a wall or prescribed body counts as
@@ -41,6 +43,21 @@ pub struct Material {
     pub normal_damping_ratio: f64,
     /// Tangential critical damping ratio βs, in [0, 1).
     pub tangential_damping_ratio: f64,
+    /// Rolling friction coefficient μr of the elastic-plastic rolling resistance (type C of Ai
+    /// et al. 2011, [`crate::dem::contact::rolling_resistance`]): the rolling torque is capped
+    /// at `μr·R*·Fn`. 0 (the default): no rolling resistance, the law of the paper.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rolling_friction_coefficient: f64,
+    /// Critical damping ratio of the rolling spring, in [0, 1) (Ai et al. 2011 use 0.3); used
+    /// only with rolling friction.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub rolling_damping_ratio: f64,
+}
+
+/// Left out of a configuration's JSON when zero, so that configurations without rolling
+/// resistance keep their hashes (and their cached beds).
+fn is_zero(x: &f64) -> bool {
+    *x == 0.0
 }
 
 impl Default for Material {
@@ -55,6 +72,8 @@ impl Default for Material {
             friction_coefficient: 0.3,
             normal_damping_ratio: 0.7,
             tangential_damping_ratio: 0.7,
+            rolling_friction_coefficient: 0.0,
+            rolling_damping_ratio: 0.0,
         }
     }
 }
@@ -76,9 +95,14 @@ impl Material {
             self.tangential_stiffness_n_per_m,
         )?;
         require_non_negative(p("friction_coefficient"), self.friction_coefficient)?;
+        require_non_negative(
+            p("rolling_friction_coefficient"),
+            self.rolling_friction_coefficient,
+        )?;
         for (f, b) in [
             ("normal_damping_ratio", self.normal_damping_ratio),
             ("tangential_damping_ratio", self.tangential_damping_ratio),
+            ("rolling_damping_ratio", self.rolling_damping_ratio),
         ] {
             if !(b.is_finite() && (0.0..1.0).contains(&b)) {
                 return Err(DemError::InvalidParameter {
@@ -114,6 +138,16 @@ pub struct PairParams {
     /// pairs afresh (the stored layout is the one saved before this field existed).
     #[serde(skip)]
     pub neg_inv_ks: f64,
+    /// μr (0: no rolling resistance). Derived from the materials, not stored.
+    #[serde(skip)]
+    pub mu_r: f64,
+    /// `2.25·kn·μr²`: the rolling spring is this times `R*²`, N·m/rad (Ai et al. 2011, eq. 25).
+    #[serde(skip)]
+    pub rolling_stiffness_coef: f64,
+    /// `2·βr·sqrt(2.25·kn·μr²)`: the rolling dashpot is this times `R*²·sqrt(m_eff)`, N·m·s/rad
+    /// (`2·βr·sqrt(kr·I)`, `I = m_eff·R*²`).
+    #[serde(skip)]
+    pub rolling_dashpot_coef: f64,
 }
 
 impl PairParams {
@@ -127,6 +161,11 @@ impl PairParams {
         );
         let beta_n = 0.5 * (a.normal_damping_ratio + b.normal_damping_ratio);
         let beta_s = 0.5 * (a.tangential_damping_ratio + b.tangential_damping_ratio);
+        let mu_r = a
+            .rolling_friction_coefficient
+            .min(b.rolling_friction_coefficient);
+        let beta_r = 0.5 * (a.rolling_damping_ratio + b.rolling_damping_ratio);
+        let kr_coef = 2.25 * kn * mu_r * mu_r;
         PairParams {
             kn,
             ks,
@@ -136,6 +175,9 @@ impl PairParams {
             normal_dashpot_coef: 2.0 * beta_n * kn.sqrt(),
             tangential_dashpot_coef: 2.0 * beta_s * ks.sqrt(),
             neg_inv_ks: -1.0 / ks,
+            mu_r,
+            rolling_stiffness_coef: kr_coef,
+            rolling_dashpot_coef: 2.0 * beta_r * kr_coef.sqrt(),
         }
     }
 }
@@ -146,33 +188,135 @@ pub type MaterialId = u16;
 /// All materials of a world with the mixed parameters of every pair, looked up in O(1).
 /// The pairs are derived from the materials: a loaded table mixes them afresh.
 #[derive(Clone, Debug, Default, Serialize, Deserialize)]
-#[serde(from = "StoredMaterialTable")]
+#[serde(from = "StoredMaterialTable", into = "StoredMaterialTable")]
 pub struct MaterialTable {
     materials: Vec<Material>,
     pairs: Vec<PairParams>,
 }
 
+/// A material as a checkpoint stores it: every field, always (postcard names no fields, so a
+/// field left out when zero, as configurations leave the rolling ones, would shift the rest).
+#[derive(Clone, Serialize, Deserialize)]
+struct StoredMaterial {
+    name: String,
+    density_kg_per_m3: f64,
+    normal_stiffness_n_per_m: f64,
+    tangential_stiffness_n_per_m: f64,
+    friction_coefficient: f64,
+    normal_damping_ratio: f64,
+    tangential_damping_ratio: f64,
+    rolling_friction_coefficient: f64,
+    rolling_damping_ratio: f64,
+}
+
+impl From<&Material> for StoredMaterial {
+    fn from(m: &Material) -> Self {
+        StoredMaterial {
+            name: m.name.clone(),
+            density_kg_per_m3: m.density_kg_per_m3,
+            normal_stiffness_n_per_m: m.normal_stiffness_n_per_m,
+            tangential_stiffness_n_per_m: m.tangential_stiffness_n_per_m,
+            friction_coefficient: m.friction_coefficient,
+            normal_damping_ratio: m.normal_damping_ratio,
+            tangential_damping_ratio: m.tangential_damping_ratio,
+            rolling_friction_coefficient: m.rolling_friction_coefficient,
+            rolling_damping_ratio: m.rolling_damping_ratio,
+        }
+    }
+}
+
+impl From<StoredMaterial> for Material {
+    fn from(m: StoredMaterial) -> Self {
+        Material {
+            name: m.name,
+            density_kg_per_m3: m.density_kg_per_m3,
+            normal_stiffness_n_per_m: m.normal_stiffness_n_per_m,
+            tangential_stiffness_n_per_m: m.tangential_stiffness_n_per_m,
+            friction_coefficient: m.friction_coefficient,
+            normal_damping_ratio: m.normal_damping_ratio,
+            tangential_damping_ratio: m.tangential_damping_ratio,
+            rolling_friction_coefficient: m.rolling_friction_coefficient,
+            rolling_damping_ratio: m.rolling_damping_ratio,
+        }
+    }
+}
+
 /// A [`MaterialTable`] as it is stored (checkpoints keep the pairs' layout of earlier
 /// versions); only its materials are read back.
-#[derive(Deserialize)]
+#[derive(Serialize, Deserialize)]
 struct StoredMaterialTable {
-    materials: Vec<Material>,
-    #[allow(dead_code)]
+    materials: Vec<StoredMaterial>,
     pairs: Vec<PairParams>,
 }
 
 impl From<StoredMaterialTable> for MaterialTable {
     fn from(stored: StoredMaterialTable) -> Self {
+        MaterialTable::of(stored.materials.into_iter().map(Material::from).collect())
+    }
+}
+
+impl From<MaterialTable> for StoredMaterialTable {
+    fn from(t: MaterialTable) -> Self {
+        StoredMaterialTable {
+            materials: t.materials.iter().map(StoredMaterial::from).collect(),
+            pairs: t.pairs,
+        }
+    }
+}
+
+/// A material as checkpoints of format 3 and earlier stored it (no rolling resistance).
+#[derive(Deserialize)]
+struct StoredMaterialV3 {
+    name: String,
+    density_kg_per_m3: f64,
+    normal_stiffness_n_per_m: f64,
+    tangential_stiffness_n_per_m: f64,
+    friction_coefficient: f64,
+    normal_damping_ratio: f64,
+    tangential_damping_ratio: f64,
+}
+
+/// A [`MaterialTable`] as checkpoints of format 3 and earlier stored it.
+#[derive(Deserialize)]
+pub(crate) struct MaterialTableV3 {
+    materials: Vec<StoredMaterialV3>,
+    #[allow(dead_code)]
+    pairs: Vec<PairParams>,
+}
+
+impl From<MaterialTableV3> for MaterialTable {
+    fn from(stored: MaterialTableV3) -> Self {
+        MaterialTable::of(
+            stored
+                .materials
+                .into_iter()
+                .map(|m| Material {
+                    name: m.name,
+                    density_kg_per_m3: m.density_kg_per_m3,
+                    normal_stiffness_n_per_m: m.normal_stiffness_n_per_m,
+                    tangential_stiffness_n_per_m: m.tangential_stiffness_n_per_m,
+                    friction_coefficient: m.friction_coefficient,
+                    normal_damping_ratio: m.normal_damping_ratio,
+                    tangential_damping_ratio: m.tangential_damping_ratio,
+                    rolling_friction_coefficient: 0.0,
+                    rolling_damping_ratio: 0.0,
+                })
+                .collect(),
+        )
+    }
+}
+
+impl MaterialTable {
+    /// The table of `materials` (as stored: already validated), its pairs mixed.
+    fn of(materials: Vec<Material>) -> Self {
         let mut table = MaterialTable {
-            materials: stored.materials,
+            materials,
             pairs: Vec::new(),
         };
         table.rebuild_pairs();
         table
     }
-}
 
-impl MaterialTable {
     /// Adds (or, by name, finds) a material; returns its id.
     pub fn add(&mut self, m: Material) -> DemResult<MaterialId> {
         m.validate()?;
@@ -249,6 +393,12 @@ impl MaterialTable {
     pub fn iter(&self) -> impl Iterator<Item = &Material> {
         self.materials.iter()
     }
+
+    /// Whether some pair has rolling resistance (else the force pass leaves it out entirely,
+    /// so a world without it runs exactly the law of the paper).
+    pub fn any_rolling(&self) -> bool {
+        self.pairs.iter().any(|p| p.mu_r > 0.0)
+    }
 }
 
 #[cfg(test)]
@@ -264,6 +414,7 @@ mod tests {
             friction_coefficient: mu,
             normal_damping_ratio: 0.7,
             tangential_damping_ratio: 0.3,
+            ..Material::default()
         }
     }
 
@@ -285,5 +436,43 @@ mod tests {
             }
         }
         assert_eq!(postcard::to_stdvec(table.pair(0, 1)).unwrap().len(), 7 * 8);
+    }
+
+    /// Rolling friction survives a checkpoint's round trip, mixes as the smaller coefficient,
+    /// and a configuration without it serialises as before (its hash, and its cached beds,
+    /// unchanged).
+    #[test]
+    fn rolling_friction_is_stored_and_left_out_of_configurations_when_zero() {
+        let plain = serde_json::to_value(Material::default()).unwrap();
+        assert!(
+            plain.get("rolling_friction_coefficient").is_none(),
+            "{plain}"
+        );
+        let mut table = MaterialTable::default();
+        let rolling = Material {
+            rolling_friction_coefficient: 0.3,
+            rolling_damping_ratio: 0.3,
+            ..material("regolith", 1e5, 0.5)
+        };
+        table.add(rolling.clone()).unwrap();
+        table.add(material("lander", 4e6, 0.5)).unwrap();
+        assert!(table.any_rolling());
+        let loaded: MaterialTable =
+            postcard::from_bytes(&postcard::to_stdvec(&table).unwrap()).unwrap();
+        assert_eq!(loaded.get(0), &rolling);
+        let p = loaded.pair(0, 0);
+        assert_eq!(p.mu_r, 0.3);
+        assert_eq!(p.rolling_stiffness_coef, 2.25 * 1e5 * 0.09);
+        assert_eq!(loaded.pair(0, 1).mu_r, 0.0, "the smaller coefficient");
+        let json = serde_json::to_value(&rolling).unwrap();
+        assert_eq!(json["rolling_friction_coefficient"], 0.3);
+        let mut bad = rolling;
+        bad.rolling_damping_ratio = 1.0;
+        assert!(
+            bad.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("rolling_damping_ratio")
+        );
     }
 }

@@ -46,8 +46,8 @@ struct BedKey<'a> {
     shapes: &'a [UnitShape],
 }
 
-/// A material as the cache keys hash it: its six numbers in their declared order, without the
-/// name (a label, which shapes nothing).
+/// A material as the cache keys hash it: its numbers in their declared order, without the name
+/// (a label, which shapes nothing).
 #[derive(Serialize)]
 pub(crate) struct MaterialKey<'a> {
     density_kg_per_m3: &'a f64,
@@ -56,6 +56,15 @@ pub(crate) struct MaterialKey<'a> {
     friction_coefficient: &'a f64,
     normal_damping_ratio: &'a f64,
     tangential_damping_ratio: &'a f64,
+    /// Left out when zero, so that the keys of beds without rolling resistance do not change.
+    #[serde(skip_serializing_if = "is_zero")]
+    rolling_friction_coefficient: &'a f64,
+    #[serde(skip_serializing_if = "is_zero")]
+    rolling_damping_ratio: &'a f64,
+}
+
+fn is_zero(x: &&f64) -> bool {
+    **x == 0.0
 }
 
 impl<'a> From<&'a Material> for MaterialKey<'a> {
@@ -67,6 +76,8 @@ impl<'a> From<&'a Material> for MaterialKey<'a> {
             friction_coefficient: &m.friction_coefficient,
             normal_damping_ratio: &m.normal_damping_ratio,
             tangential_damping_ratio: &m.tangential_damping_ratio,
+            rolling_friction_coefficient: &m.rolling_friction_coefficient,
+            rolling_damping_ratio: &m.rolling_damping_ratio,
         }
     }
 }

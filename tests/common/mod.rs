@@ -42,6 +42,8 @@ pub fn material(beta_n: f64, beta_s: f64, mu: f64) -> Material {
         friction_coefficient: mu,
         normal_damping_ratio: beta_n,
         tangential_damping_ratio: beta_s,
+        rolling_friction_coefficient: 0.0,
+        rolling_damping_ratio: 0.0,
     }
 }
 

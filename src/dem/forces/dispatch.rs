@@ -356,6 +356,8 @@ mod tests {
                     friction_coefficient: mu,
                     normal_damping_ratio: 0.7,
                     tangential_damping_ratio: 0.4,
+                    rolling_friction_coefficient: 0.0,
+                    rolling_damping_ratio: 0.0,
                 })
                 .unwrap();
         }

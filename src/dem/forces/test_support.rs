@@ -48,6 +48,8 @@ pub(super) fn material(name: &str, kn: f64, mu: f64) -> Material {
         friction_coefficient: mu,
         normal_damping_ratio: 0.7,
         tangential_damping_ratio: 0.3,
+        rolling_friction_coefficient: 0.0,
+        rolling_damping_ratio: 0.0,
     }
 }
 
