@@ -5,18 +5,6 @@ mod common;
 use common::*;
 use lunar_dust::dem::{Vec3, World};
 
-fn snapshot(w: &World) -> Vec<u64> {
-    let b = w.bodies();
-    let mut out = Vec::new();
-    for i in 0..w.body_count() {
-        for v in [b.com[i], b.vel[i], b.ang_mom[i]] {
-            out.extend(v.iter().map(|c| c.to_bits()));
-        }
-        out.extend(b.orient[i].coords.iter().map(|c| c.to_bits()));
-    }
-    out
-}
-
 /// 1000 steps of the settling run, once the lower layers have landed and touch (shared prefix
 /// of 20 000 steps, then 1000 steps on one and on two threads).
 #[test]
@@ -30,7 +18,7 @@ fn one_and_two_threads_give_bit_identical_settling() {
     let mut two = World::from_checkpoint_bytes(&bytes, None, "memory").unwrap();
     two.set_threads(2).unwrap();
     two.run(1000).unwrap();
-    let (a, b) = (snapshot(&one), snapshot(&two));
+    let (a, b) = (common::snapshot(&one), common::snapshot(&two));
     assert_eq!(a.len(), b.len());
     let differing = a.iter().zip(&b).filter(|(x, y)| x != y).count();
     assert_eq!(
@@ -57,7 +45,7 @@ fn stepping_one_at_a_time_equals_one_long_run() {
     for _ in 0..400 {
         b.step().unwrap();
     }
-    assert_eq!(snapshot(&a), snapshot(&b));
+    assert_eq!(common::snapshot(&a), common::snapshot(&b));
     assert_eq!(a.time_s(), b.time_s());
     assert!(a.bodies().vel.iter().any(|v| *v != Vec3::zeros()));
 }
@@ -116,7 +104,11 @@ fn loose_spheres_in_a_long_run_equal_single_steps() {
         for _ in 0..600 {
             b.step().unwrap();
         }
-        assert_eq!(snapshot(&a), snapshot(&b), "bonded: {bonded}");
+        assert_eq!(
+            common::snapshot(&a),
+            common::snapshot(&b),
+            "bonded: {bonded}"
+        );
         assert!(
             a.touching_pairs() > 100,
             "too few contacts: {}",
@@ -155,7 +147,7 @@ fn rebuild_trigger_bound_changes_nothing() {
         let shaken = rebuilds(&w);
         set(&mut w, Vec3::new(0.1, -0.2, 5.0));
         w.run(600).unwrap();
-        (snapshot(&w), [quiet, shaken, rebuilds(&w)])
+        (common::snapshot(&w), [quiet, shaken, rebuilds(&w)])
     };
     let (bound, exact) = (run(false), run(true));
     assert_eq!(bound.1, exact.1, "rebuilds at rest, shaken, thrown");
@@ -192,8 +184,16 @@ fn an_interrupted_run_ends_as_a_shorter_run() {
         "{e}"
     );
     c.run(101).unwrap();
-    assert_eq!(snapshot(&b), snapshot(&c), "interrupted = 101 steps");
+    assert_eq!(
+        common::snapshot(&b),
+        common::snapshot(&c),
+        "interrupted = 101 steps"
+    );
     flag.store(false, std::sync::atomic::Ordering::Relaxed);
     b.run(19).unwrap();
-    assert_eq!(snapshot(&a), snapshot(&b), "an unset flag changes nothing");
+    assert_eq!(
+        common::snapshot(&a),
+        common::snapshot(&b),
+        "an unset flag changes nothing"
+    );
 }

@@ -31,6 +31,16 @@ const FORMAT_VERSION_3: u32 = 3;
 /// The version before (no bonds, no collision groups), still read.
 const FORMAT_VERSION_2: u32 = 2;
 
+/// A contact's history as versions 2 and 3 stored it: (owner or sphere, partner or wall, ξ).
+type HistoryEntryV3 = (u32, u32, Vec3);
+
+/// Histories of format 3 and earlier, their rolling rotation zero (they had none).
+fn with_no_rolling(h: Vec<HistoryEntryV3>) -> Vec<HistoryEntry> {
+    h.into_iter()
+        .map(|(a, b, xi)| (a, b, xi, Vec3::zeros()))
+        .collect()
+}
+
 /// The world as version 3 stored it: materials without rolling resistance.
 #[derive(Deserialize)]
 struct WorldStateV3 {
@@ -42,8 +52,8 @@ struct WorldStateV3 {
     spheres: Spheres,
     index_of: Vec<u32>,
     bonds: Bonds,
-    pair_history: Vec<HistoryEntry>,
-    wall_history: Vec<HistoryEntry>,
+    pair_history: Vec<HistoryEntryV3>,
+    wall_history: Vec<HistoryEntryV3>,
     time_s: f64,
     steps: u64,
     forces_valid: bool,
@@ -60,8 +70,8 @@ impl From<WorldStateV3> for WorldState {
             spheres: v.spheres,
             index_of: v.index_of,
             bonds: v.bonds,
-            pair_history: v.pair_history,
-            wall_history: v.wall_history,
+            pair_history: with_no_rolling(v.pair_history),
+            wall_history: with_no_rolling(v.wall_history),
             time_s: v.time_s,
             steps: v.steps,
             forces_valid: v.forces_valid,
@@ -88,8 +98,8 @@ struct WorldStateV2 {
     bodies: Bodies,
     spheres: SpheresV2,
     index_of: Vec<u32>,
-    pair_history: Vec<HistoryEntry>,
-    wall_history: Vec<HistoryEntry>,
+    pair_history: Vec<HistoryEntryV3>,
+    wall_history: Vec<HistoryEntryV3>,
     time_s: f64,
     steps: u64,
     forces_valid: bool,
@@ -113,8 +123,8 @@ impl From<WorldStateV2> for WorldState {
             },
             index_of: v.index_of,
             bonds: Bonds::default(),
-            pair_history: v.pair_history,
-            wall_history: v.wall_history,
+            pair_history: with_no_rolling(v.pair_history),
+            wall_history: with_no_rolling(v.wall_history),
             time_s: v.time_s,
             steps: v.steps,
             forces_valid: v.forces_valid,

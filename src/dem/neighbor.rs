@@ -27,6 +27,8 @@ pub struct WallSlot {
     pub wall: u32,
     /// Accumulated tangential displacement, m.
     pub xi: Vec3,
+    /// Accumulated rolling rotation, rad (zero without rolling resistance).
+    pub roll: Vec3,
     /// Force on the sphere from the wall in the last force pass, N (zero when apart).
     pub force: Vec3,
 }
@@ -43,6 +45,9 @@ pub struct PairArrays {
     pub touching: Vec<u8>,
     /// Accumulated tangential displacement on the owner's side, m (zero when apart).
     pub xi: Vec<Vec3>,
+    /// Accumulated rolling rotation on the owner's side, rad (zero when apart, and always
+    /// without rolling resistance).
+    pub roll: Vec<Vec3>,
 }
 
 impl PairArrays {
@@ -61,6 +66,7 @@ impl PairArrays {
         self.partner.clear();
         self.touching.clear();
         self.xi.clear();
+        self.roll.clear();
     }
 
     fn resize(&mut self, n: usize) {
@@ -68,13 +74,14 @@ impl PairArrays {
         self.partner.resize(n, 0);
         self.touching.resize(n, 0);
         self.xi.resize(n, Vec3::zeros());
+        self.roll.resize(n, Vec3::zeros());
     }
 
     fn heap_bytes(&self) -> usize {
         use std::mem::size_of;
         (self.owner.capacity() + self.partner.capacity()) * 4
             + self.touching.capacity()
-            + self.xi.capacity() * size_of::<Vec3>()
+            + (self.xi.capacity() + self.roll.capacity()) * size_of::<Vec3>()
     }
 }
 
@@ -182,11 +189,13 @@ struct FrozenHistory {
     start: Vec<u32>,
     partner: Vec<u32>,
     xi: Vec<Vec3>,
+    roll: Vec<Vec3>,
     used: Vec<bool>,
 }
 
-/// A contact's history in index form: (owner or sphere, partner or wall, ξ).
-pub type HistoryEntry = (u32, u32, Vec3);
+/// A contact's history in index form: (owner or sphere, partner or wall, ξ, rolling
+/// rotation).
+pub type HistoryEntry = (u32, u32, Vec3, Vec3);
 
 /// The frozen store during a rebuild: entries are read and marked used by the task of the
 /// pair's listed owner.
@@ -194,14 +203,15 @@ struct FrozenView<'a> {
     start: &'a [u32],
     partner: &'a [u32],
     xi: &'a [Vec3],
+    roll: &'a [Vec3],
     used: SharedMut<'a, bool>,
 }
 
 impl FrozenView<'_> {
-    /// Takes the unused frozen history of pair (i, j), stored under either sphere: ξ on i's
-    /// side.
+    /// Takes the unused frozen history of pair (i, j), stored under either sphere: ξ and the
+    /// rolling rotation on i's side.
     #[inline]
-    fn take(&self, i: usize, j: u32) -> Option<Vec3> {
+    fn take(&self, i: usize, j: u32) -> Option<(Vec3, Vec3)> {
         let find = |o: usize, p: u32| {
             if o + 1 >= self.start.len() {
                 return None;
@@ -215,10 +225,10 @@ impl FrozenView<'_> {
                 .filter(|&k| !unsafe { *self.used.get(k) })
         };
         let (k, x) = match find(i, j) {
-            Some(k) => (k, self.xi[k]),
+            Some(k) => (k, (self.xi[k], self.roll[k])),
             None => {
                 let k = find(j as usize, i as u32)?;
-                (k, -self.xi[k])
+                (k, (-self.xi[k], -self.roll[k]))
             }
         };
         // SAFETY: as above.
@@ -290,12 +300,16 @@ impl ContactLists {
         (nearest, near)
     }
 
-    /// The history of old pair `k`: ξ and whether it is touching or has a history.
+    /// The history of old pair `k`: ξ, the rolling rotation and whether it is touching or has
+    /// a history.
     #[inline]
-    fn old_entry(pairs: &PairArrays, k: usize) -> (Vec3, bool) {
+    fn old_entry(pairs: &PairArrays, k: usize) -> (Vec3, Vec3, bool) {
         (
             pairs.xi[k],
-            pairs.touching[k] != 0 || pairs.xi[k] != Vec3::zeros(),
+            pairs.roll[k],
+            pairs.touching[k] != 0
+                || pairs.xi[k] != Vec3::zeros()
+                || pairs.roll[k] != Vec3::zeros(),
         )
     }
 
@@ -427,16 +441,19 @@ impl ContactLists {
             let partner = SharedMut::new(&mut self.pairs.partner);
             let touching = SharedMut::new(&mut self.pairs.touching);
             let xi = SharedMut::new(&mut self.pairs.xi);
+            let roll = SharedMut::new(&mut self.pairs.roll);
             let FrozenHistory {
                 start: f_start,
                 partner: f_partner,
                 xi: f_xi,
+                roll: f_roll,
                 used: f_used,
             } = &mut self.frozen;
             let frozen = FrozenView {
                 start: f_start,
                 partner: f_partner,
                 xi: f_xi,
+                roll: f_roll,
                 used: SharedMut::new(f_used),
             };
             let (start, old_start, old) = (&self.start, &self.old_start, &self.old_pairs);
@@ -452,8 +469,14 @@ impl ContactLists {
                     if s == e {
                         continue;
                     }
-                    let (seg, seg_xi, seg_touch) =
-                        unsafe { (partner.slice(s..e), xi.slice(s..e), touching.slice(s..e)) };
+                    let (seg, seg_xi, seg_roll, seg_touch) = unsafe {
+                        (
+                            partner.slice(s..e),
+                            xi.slice(s..e),
+                            roll.slice(s..e),
+                            touching.slice(s..e),
+                        )
+                    };
                     unsafe { owner.slice(s..e) }.fill(i as u32);
                     seg.sort_unstable();
                     // A pair keeps its owner (the finer sphere, then the lower index): its old
@@ -472,13 +495,15 @@ impl ContactLists {
                         }
                         let carried =
                             (o < o1 && old.partner[o] == j).then(|| Self::old_entry(old, o));
-                        if let Some((x, t)) = carried {
+                        if let Some((x, r, t)) = carried {
                             seg_xi[k] = x;
+                            seg_roll[k] = r;
                             // A carried history marks the pair as touching: the next force pass
                             // clears both if it is not.
                             seg_touch[k] = t as u8;
-                        } else if let Some(x) = frozen.take(i, j) {
+                        } else if let Some((x, r)) = frozen.take(i, j) {
                             seg_xi[k] = x;
+                            seg_roll[k] = r;
                             seg_touch[k] = 1;
                         }
                     }
@@ -524,6 +549,7 @@ impl ContactLists {
                     };
                     if let Some(o) = old.iter().find(|o| o.wall == w as u32) {
                         slot.xi = o.xi;
+                        slot.roll = o.roll;
                     }
                     self.wall_slots.push(slot);
                 }
@@ -536,32 +562,40 @@ impl ContactLists {
     /// accepts, as (lower sphere, higher sphere, ξ on the lower's side), sorted by pair. A pair
     /// that is both (listed in a halo and frozen earlier) keeps the listed, newer history.
     fn histories_newest_first(&self, listed: impl Fn(u32, u32) -> bool) -> Vec<HistoryEntry> {
-        let canon = |a: u32, b: u32, xi: Vec3| if a < b { (a, b, xi) } else { (b, a, -xi) };
-        let mut all: Vec<(u32, u32, Vec3, bool)> = Vec::new();
+        let canon = |a: u32, b: u32, xi: Vec3, r: Vec3| {
+            if a < b {
+                (a, b, xi, r)
+            } else {
+                (b, a, -xi, -r)
+            }
+        };
+        let mut all: Vec<(HistoryEntry, bool)> = Vec::new();
         let f = &self.frozen;
         for i in 0..f.start.len().saturating_sub(1) {
             for k in f.start[i] as usize..f.start[i + 1] as usize {
                 if !f.used[k] {
-                    let (a, b, x) = canon(i as u32, f.partner[k], f.xi[k]);
-                    all.push((a, b, x, false));
+                    all.push((canon(i as u32, f.partner[k], f.xi[k], f.roll[k]), false));
                 }
             }
         }
+        let p = &self.pairs;
         for i in 0..self.start.len().saturating_sub(1) {
             for k in self.start[i] as usize..self.start[i + 1] as usize {
-                let j = self.pairs.partner[k];
-                if self.pairs.xi[k] != Vec3::zeros() && listed(i as u32, j) {
-                    let (a, b, x) = canon(i as u32, j, self.pairs.xi[k]);
-                    all.push((a, b, x, true));
+                let j = p.partner[k];
+                if (p.xi[k] != Vec3::zeros() || p.roll[k] != Vec3::zeros()) && listed(i as u32, j) {
+                    all.push((canon(i as u32, j, p.xi[k], p.roll[k]), true));
                 }
             }
         }
         // Listed (true) sorts after frozen (false): keep the last of each pair.
-        all.sort_by_key(|e| (e.0, e.1, e.3));
+        all.sort_by_key(|(e, listed)| (e.0, e.1, *listed));
         let mut kept = Vec::with_capacity(all.len());
-        for (idx, e) in all.iter().enumerate() {
-            if all.get(idx + 1).is_none_or(|n| (n.0, n.1) != (e.0, e.1)) {
-                kept.push((e.0, e.1, e.2));
+        for (idx, (e, _)) in all.iter().enumerate() {
+            if all
+                .get(idx + 1)
+                .is_none_or(|(n, _)| (n.0, n.1) != (e.0, e.1))
+            {
+                kept.push(*e);
             }
         }
         kept
@@ -575,8 +609,8 @@ impl ContactLists {
         for i in 0..self.wall_start.len().saturating_sub(1) {
             for w in &self.wall_slots[self.wall_start[i] as usize..self.wall_start[i + 1] as usize]
             {
-                if w.xi != Vec3::zeros() {
-                    walls.push((i as u32, w.wall, w.xi));
+                if w.xi != Vec3::zeros() || w.roll != Vec3::zeros() {
+                    walls.push((i as u32, w.wall, w.xi, w.roll));
                 }
             }
         }
@@ -596,21 +630,26 @@ impl ContactLists {
         self.frozen = FrozenHistory::default();
         let mut ordered: Vec<HistoryEntry> = pairs
             .iter()
-            .map(|&(a, b, xi)| {
+            .map(|&(a, b, xi, r)| {
                 let (o, p) = levels.owner_partner(a, b);
-                if o == a { (o, p, xi) } else { (o, p, -xi) }
+                if o == a {
+                    (o, p, xi, r)
+                } else {
+                    (o, p, -xi, -r)
+                }
             })
             .collect();
         ordered.sort_by_key(|e| (e.0, e.1));
         self.start.clear();
         self.start.resize(n_spheres + 1, 0);
         self.pairs.clear();
-        for &(o, p, xi) in &ordered {
+        for &(o, p, xi, r) in &ordered {
             self.start[o as usize + 1] += 1;
             self.pairs.owner.push(o);
             self.pairs.partner.push(p);
             self.pairs.touching.push(1);
             self.pairs.xi.push(xi);
+            self.pairs.roll.push(r);
         }
         for i in 0..n_spheres {
             self.start[i + 1] += self.start[i];
@@ -620,12 +659,13 @@ impl ContactLists {
         self.wall_start.clear();
         self.wall_start.resize(n_spheres + 1, 0);
         self.wall_slots.clear();
-        for &(s, wall, xi) in &w {
+        for &(s, wall, xi, roll) in &w {
             self.wall_start[s as usize + 1] += 1;
             self.wall_slots.push(WallSlot {
                 sphere: s,
                 wall,
                 xi,
+                roll,
                 ..Default::default()
             });
         }
@@ -646,10 +686,12 @@ impl ContactLists {
         f.start.resize(n_spheres + 1, 0);
         f.partner.clear();
         f.xi.clear();
-        for &(o, p, xi) in &kept {
+        f.roll.clear();
+        for &(o, p, xi, r) in &kept {
             f.start[o as usize + 1] += 1;
             f.partner.push(p);
             f.xi.push(xi);
+            f.roll.push(r);
         }
         for i in 0..n_spheres {
             f.start[i + 1] += f.start[i];
@@ -673,6 +715,6 @@ impl ContactLists {
             + (self.wall_slots.capacity() + self.old_wall_slots.capacity()) * size_of::<WallSlot>()
             + (self.wall_start.capacity() + self.old_wall_start.capacity()) * size_of::<u32>()
             + self.clearance.capacity() * size_of::<f64>()
-            + self.frozen.partner.capacity() * (4 + size_of::<Vec3>() + 1)
+            + self.frozen.partner.capacity() * (4 + 2 * size_of::<Vec3>() + 1)
     }
 }

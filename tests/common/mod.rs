@@ -243,3 +243,16 @@ pub fn first_difference(
         _ => Some(format!("{path}: {a} against {b}")),
     }
 }
+
+/// Every body's state as bits.
+pub fn snapshot(w: &World) -> Vec<u64> {
+    let b = w.bodies();
+    let mut out = Vec::new();
+    for i in 0..w.body_count() {
+        for v in [b.com[i], b.vel[i], b.ang_mom[i]] {
+            out.extend(v.iter().map(|c| c.to_bits()));
+        }
+        out.extend(b.orient[i].coords.iter().map(|c| c.to_bits()));
+    }
+    out
+}

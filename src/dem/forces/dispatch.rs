@@ -389,6 +389,7 @@ mod tests {
                     sphere: i,
                     wall,
                     xi: v() * 1e-5,
+                    roll: Vec3::zeros(),
                     force: Vec3::zeros(),
                 });
             }

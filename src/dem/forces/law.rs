@@ -10,7 +10,10 @@ use super::sums::{CrossEntry, SphereSum};
 use super::{ForceInput, WallTouch};
 use crate::dem::Vec3;
 use crate::dem::body::SphereKin;
-use crate::dem::contact::{LawParams, NormalDashpot, spring_dashpot, sqrt_effective_mass};
+use crate::dem::contact::{
+    LawParams, NormalDashpot, RollingParams, rolling_resistance, spring_dashpot,
+    sqrt_effective_mass,
+};
 use crate::dem::lanes::{Lanes, Real, V3};
 use crate::dem::material::{MaterialTable, PairParams};
 use crate::dem::neighbor::WallSlot;
@@ -311,6 +314,139 @@ pub(super) fn wall_contacts_lanes<const N: usize>(
             };
         }
     }
+}
+
+/// Rolling resistance ([`rolling_resistance`]) on a run's touching pairs, one contact after
+/// the other in pair order (after the law, so the sums stay those of one order): the torque
+/// `M` on the owner, `−M` on the partner (or its cross share), the rotation stored in `rolls`
+/// (indexed from pair `ps`). The normal force is the law's, `kn·δ − cn·vn` (clipped at zero
+/// without tension). A pair without rolling friction is left alone (its rotation stays zero).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn rolling_pairs(
+    touching: &[u32],
+    owner: &[u32],
+    partner: &[u32],
+    rolls: &mut [Vec3],
+    ps: usize,
+    (lo, hi): (usize, usize),
+    sums: &mut [SphereSum],
+    cross: &mut Vec<CrossEntry>,
+    inp: &ForceInput,
+) {
+    let v3 = |v: Vec3| V3::new(v.x, v.y, v.z);
+    for &k in touching {
+        let k = k as usize;
+        let (i, j) = (owner[k] as usize, partner[k] as usize);
+        let p = inp.materials.pair(inp.material[i], inp.material[j]);
+        if p.mu_r == 0.0 {
+            continue;
+        }
+        let (a, b) = (&inp.kin[i], &inp.kin[j]);
+        let d = a.pos - b.pos;
+        let dist = d.norm();
+        if dist == 0.0 {
+            continue;
+        }
+        let n = d / dist;
+        let overlap = a.radius + b.radius - dist;
+        let arm_a = -n * (a.radius - 0.5 * overlap);
+        let arm_b = arm_a + d;
+        let v_rel = (a.vel + a.omega.cross(&arm_a)) - (b.vel + b.omega.cross(&arm_b));
+        let sqrt_m = sqrt_effective_mass(a.inv_mass + b.inv_mass);
+        let mut fn_mag = p.kn * overlap - p.normal_dashpot_coef * sqrt_m * v_rel.dot(&n);
+        if inp.law == NormalDashpot::NoTension {
+            fn_mag = fn_mag.max(0.0);
+        }
+        let r = a.radius * b.radius / (a.radius + b.radius);
+        let m = rolling_torque(
+            p,
+            r,
+            sqrt_m,
+            v3(n),
+            v3(a.omega - b.omega),
+            fn_mag,
+            &mut rolls[k - ps],
+            inp.dt_s,
+        );
+        sums[i - lo].add_torque(&m);
+        if (lo..hi).contains(&j) {
+            sums[j - lo].add_torque(&-m);
+        } else {
+            cross.push(CrossEntry {
+                sphere: j as u32,
+                force: Vec3::zeros(),
+                torque: -m,
+            });
+        }
+    }
+}
+
+/// Rolling resistance on a block's touching wall contacts (after the law, whose normal force
+/// they take from the slot): the wall does not turn, `R*` is the sphere's radius and `m_eff`
+/// its mass.
+pub(super) fn rolling_walls(
+    touch: &[WallTouch],
+    slots: &mut [WallSlot],
+    lo: usize,
+    bs: &mut [SphereSum],
+    inp: &ForceInput,
+) {
+    let v3 = |v: Vec3| V3::new(v.x, v.y, v.z);
+    for t in touch {
+        let slot = &mut slots[t.slot as usize];
+        let i = slot.sphere as usize;
+        let wall = &inp.walls[slot.wall as usize];
+        let p = inp.materials.pair(inp.material[i], wall.material);
+        if p.mu_r == 0.0 {
+            continue;
+        }
+        let a = &inp.kin[i];
+        let fn_mag = slot.force.dot(&t.normal);
+        let sqrt_m = sqrt_effective_mass(a.inv_mass);
+        let m = rolling_torque(
+            p,
+            a.radius,
+            sqrt_m,
+            v3(t.normal),
+            v3(a.omega),
+            fn_mag,
+            &mut slot.roll,
+            inp.dt_s,
+        );
+        bs[i - lo].add_torque(&m);
+    }
+}
+
+/// The rolling torque of one contact of pair parameters `p`, effective radius `r` and
+/// `sqrt(m_eff)`, its rotation `roll` updated.
+#[allow(clippy::too_many_arguments)]
+fn rolling_torque(
+    p: &PairParams,
+    r: f64,
+    sqrt_m: f64,
+    n: V3<f64>,
+    omega_rel: V3<f64>,
+    fn_mag: f64,
+    roll: &mut Vec3,
+    dt: f64,
+) -> Vec3 {
+    let kr = p.rolling_stiffness_coef * r * r;
+    let params = RollingParams {
+        kr,
+        cr: p.rolling_dashpot_coef * r * r * sqrt_m,
+        cap_arm: p.mu_r * r,
+        neg_inv_kr: -1.0 / kr,
+    };
+    let (m, th) = rolling_resistance(
+        n,
+        omega_rel,
+        V3::new(roll.x, roll.y, roll.z),
+        fn_mag,
+        &params,
+        dt,
+    );
+    *roll = Vec3::new(th.x, th.y, th.z);
+    Vec3::new(m.x, m.y, m.z)
 }
 
 #[cfg(test)]

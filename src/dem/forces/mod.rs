@@ -111,6 +111,9 @@ pub fn contact_pass(
     let partner = &lists.pairs.partner;
     let touch_all = SharedMut::new(&mut lists.pairs.touching);
     let xi_all = SharedMut::new(&mut lists.pairs.xi);
+    let roll_all = SharedMut::new(&mut lists.pairs.roll);
+    // Rolling resistance only where some pair has it: without, the pass is the paper's law.
+    let rolling = inp.materials.any_rolling();
     let wall_slots = SharedMut::new(&mut lists.wall_slots);
     let sum_all = SharedMut::new(&mut sums.sums);
     let kin = inp.kin;
@@ -118,6 +121,7 @@ pub fn contact_pass(
         let (lo, hi) = (block_start[blk] as usize, block_start[blk + 1] as usize);
         let (ps, pe) = (start[lo] as usize, start[hi] as usize);
         scratch.cross.clear();
+        scratch.rolling.clear();
         scratch.groups.clear();
         scratch.groups.push((u32::MAX, 0));
         let has_awake = inp
@@ -130,10 +134,11 @@ pub fn contact_pass(
         }
         // SAFETY: block `blk` alone touches the sums of spheres lo..hi, the pairs they own
         // (ps..pe) and their wall contacts.
-        let (bs, xis, touch) = unsafe {
+        let (bs, xis, rolls, touch) = unsafe {
             (
                 sum_all.slice(lo..hi),
                 xi_all.slice(ps..pe),
+                roll_all.slice(ps..pe),
                 touch_all.slice(ps..pe),
             )
         };
@@ -218,6 +223,29 @@ pub fn contact_pass(
                     inp,
                 )
             };
+            if rolling {
+                scratch.rolling.extend_from_slice(&touching[..count]);
+            }
+        }
+        if rolling {
+            // A pair that came apart forgets its rolling rotation too; the touching ones take
+            // their rolling torques, after the law's, in pair order.
+            for (r, &t) in rolls.iter_mut().zip(touch.iter()) {
+                if t == 0 {
+                    *r = Vec3::zeros();
+                }
+            }
+            law::rolling_pairs(
+                &scratch.rolling,
+                owner,
+                partner,
+                rolls,
+                ps,
+                (lo, hi),
+                bs,
+                &mut scratch.cross,
+                inp,
+            );
         }
         // Walls in two phases as the pairs: which contacts touch (distance and normal, one at a
         // time, as each wall's shape needs), then the law on the touching ones.
@@ -237,9 +265,11 @@ pub fn contact_pass(
                     .force
                     .iter()
                     .chain(slot.xi.iter())
+                    .chain(slot.roll.iter())
                     .any(|c| c.to_bits() != 0)
                 {
                     slot.xi = Vec3::zeros();
+                    slot.roll = Vec3::zeros();
                     slot.force = Vec3::zeros();
                 }
                 continue;
@@ -255,6 +285,9 @@ pub fn contact_pass(
         }
         // SAFETY: `kernel` chose a variant the processor supports.
         unsafe { wall_contacts_on(kernel(), wall_touch, walls, lo, bs, inp) };
+        if rolling {
+            law::rolling_walls(wall_touch, walls, lo, bs, inp);
+        }
         // Partners mostly lie in this block's successors: walk forward (or back) from here.
         scratch.group_cross(|sphere| {
             let mut t = blk;

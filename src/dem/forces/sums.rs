@@ -44,6 +44,10 @@ pub(super) struct BlockScratch {
     pub(super) groups: Vec<(u32, u32)>,
     /// Phase 1's touching pairs of the current run of pairs (indices into the lists).
     pub(super) touching: Vec<u32>,
+    /// With rolling resistance: the block's touching pairs of this pass, in pair order (the
+    /// rolling torques are added once the law has run on every run of pairs, so that their
+    /// order in the sums does not depend on where the runs split).
+    pub(super) rolling: Vec<u32>,
     /// The block's touching wall contacts of this pass, in slot order.
     pub(super) wall_touch: Vec<WallTouch>,
     /// Sleeping spheres this block's awake spheres struck hard enough to wake.
@@ -132,6 +136,14 @@ impl SphereSum {
     #[inline(always)]
     fn add(&mut self, force: &Vec3, torque: &Vec3) {
         self.add_rows(&pad(force), &pad(torque));
+    }
+
+    /// Adds a torque alone (a rolling resistance's), N·m.
+    #[inline(always)]
+    pub(super) fn add_torque(&mut self, torque: &Vec3) {
+        for (c, t) in torque.iter().enumerate() {
+            self.torque[c] += t;
+        }
     }
 }
 

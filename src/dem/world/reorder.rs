@@ -92,11 +92,11 @@ impl World {
         self.spheres = sp;
         let pairs: Vec<_> = pairs
             .iter()
-            .map(|&(a, b, xi)| (sphere_map[a as usize], sphere_map[b as usize], xi))
+            .map(|&(a, b, xi, r)| (sphere_map[a as usize], sphere_map[b as usize], xi, r))
             .collect();
         let walls: Vec<_> = walls
             .iter()
-            .map(|&(s, w, xi)| (sphere_map[s as usize], w, xi))
+            .map(|&(s, w, xi, r)| (sphere_map[s as usize], w, xi, r))
             .collect();
         self.levels = LevelSet::new(&self.spheres.kin);
         self.lists
