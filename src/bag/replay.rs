@@ -644,8 +644,6 @@ impl ReplayPlan {
                            writes: &mut Writes,
                            progress: &mut dyn FnMut(ReplayProgress)|
          -> Result<(), BagError> {
-            // The blown-bed path's descent so far (None without one).
-            let descent = || track.and_then(PlumeTrack::descent);
             loop {
                 let due = gate.due_s().filter(|&d| d <= until_s);
                 let done = dem
@@ -671,9 +669,12 @@ impl ReplayPlan {
                         let Some(job) = gate.start(d) else {
                             return Ok(());
                         };
+                        // The blown-bed path's descent so far (None without one), built once
+                        // for the atlas's answer and the DEM's job.
+                        let descent = track.and_then(PlumeTrack::descent);
                         let answer = atlas
                             .as_ref()
-                            .map(|a| a.answer_blown(&job, descent().as_deref(), &cfg.frame_id));
+                            .map(|a| a.answer_blown(&job, descent.as_deref(), &cfg.frame_id));
                         match answer {
                             Some(Ok((outcome, crater))) => {
                                 writes.outcome(&job, &outcome, d)?;
@@ -682,7 +683,7 @@ impl ReplayPlan {
                                 }
                                 if refine_with_dem {
                                     dem.submit(
-                                        DemJob::new(job, "refined by the DEM", descent()),
+                                        DemJob::new(job, "refined by the DEM", descent),
                                         d,
                                         predictor,
                                         &self.options,
@@ -699,7 +700,7 @@ impl ReplayPlan {
                                     Some(Err(why)) => format!("{why}: answered by the DEM"),
                                     _ => String::new(),
                                 };
-                                let job = DemJob::new(job, &note, descent());
+                                let job = DemJob::new(job, &note, descent);
                                 writes.status(
                                     predicting_message(&job.candidate, &job.note, &cfg.frame_id),
                                     d,

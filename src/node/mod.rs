@@ -687,12 +687,13 @@ pub async fn run_with(
     }
     macro_rules! start_due {
         ($now_ns:expr) => {
-            // The blown-bed path's descent so far (None without one).
-            let descent = || plume.as_ref().and_then(|p| p.descent());
             if let Some(c) = gate.start(s_from_ns($now_ns)) {
+                // The blown-bed path's descent so far (None without one), built once for the
+                // atlas's answer and the DEM's job.
+                let descent = plume.as_ref().and_then(|p| p.descent());
                 match atlas
                     .as_ref()
-                    .map(|a| a.answer_blown(&c, descent().as_deref(), &cfg.frame_id))
+                    .map(|a| a.answer_blown(&c, descent.as_deref(), &cfg.frame_id))
                 {
                     Some(Ok((outcome, crater))) => {
                         let wall = outcome.prediction.as_ref().map_or(0.0, |p| p.wall_time_s);
@@ -710,7 +711,7 @@ pub async fn run_with(
                             publish_crater(crater);
                         }
                         if live.refine_with_dem {
-                            to_dem(DemJob::new(c, "refined by the DEM", descent()));
+                            to_dem(DemJob::new(c, "refined by the DEM", descent));
                             in_flight = true;
                         }
                     }
@@ -718,12 +719,12 @@ pub async fn run_with(
                         to_dem(DemJob::new(
                             c,
                             &format!("{why}: answered by the DEM"),
-                            descent(),
+                            descent,
                         ));
                         in_flight = true;
                     }
                     None => {
-                        to_dem(DemJob::new(c, "", descent()));
+                        to_dem(DemJob::new(c, "", descent));
                         in_flight = true;
                     }
                 }

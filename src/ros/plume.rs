@@ -155,6 +155,12 @@ impl PlumeTrack {
     /// called where [`Gate::settle`] is, after it.
     pub fn settle(&mut self, gate: &mut Gate) -> Option<PlumeEvent> {
         let now_s = gate.take_thrust()?;
+        let too_soon = self
+            .last_s
+            .is_some_and(|t| now_s - t < self.min_gap_s * (1.0 - 1e-9));
+        if too_soon && self.descent.is_none() {
+            return None;
+        }
         let inputs = gate.inputs();
         let thrust = inputs.thrust.clone()?;
         let stamp = thrust.header.stamp;
@@ -187,10 +193,7 @@ impl PlumeTrack {
                 });
             }
         }
-        if self
-            .last_s
-            .is_some_and(|t| now_s - t < self.min_gap_s * (1.0 - 1e-9))
-        {
+        if too_soon {
             return None;
         }
         let refuse = |gate: &mut Gate, kind: &'static str, message: String| {
