@@ -1,24 +1,26 @@
 # The paper's triaxial test (Lu et al. 2011; docs/method.md#triaxial-test): the lab
 # specimen, 39 mm x 80 mm, of the four clump shapes with R1 1-2.5 mm at 2770 kg/m^3, inside
 # a membrane of 1 mm spheres in 79 rings, confined at 26 kPa and sheared to 10 % axial strain.
-# The grains are compacted with friction to porosity 0.40 in a rigid mould; under the
-# membrane at 26 kPa the porosity read from the membrane's envelope is then 0.37 (measured;
-# the paper's is about 0.35).
+# The grains are compacted with friction 0.1 to porosity 0.37 in a rigid mould; under the
+# membrane at 26 kPa the porosity on the membrane's enclosed volume is then about 0.35 when
+# shearing starts (the paper's initial porosity).
 # Every key is shown with its default; a file need only name what it changes.
 gravity_mps2: 9.81
 specimen:
   diameter_m: 0.039
   height_m: 0.080
-  target_porosity: 0.40       # in the mould (see the header)
+  target_porosity: 0.37       # in the mould (see the header)
   r1_min_m: 0.001
   r1_max_m: 0.0025
   shapes: [angular, sub-angular, elongated, sub-rounded]
   seed: 1
-grains:                      # the contact law being calibrated (kn = ks, mu)
+grains:                      # the contact law being calibrated (kn = ks, mu, mu_r)
   density_kg_per_m3: 2770
   normal_stiffness_n_per_m: 1.0e5
   tangential_stiffness_n_per_m: 1.0e5
   friction_coefficient: 0.3
+  rolling_friction_coefficient: 0.0   # mu_r (0: no rolling resistance)
+  rolling_damping_ratio: 0.0
   normal_damping_ratio: 0.7
   tangential_damping_ratio: 0.7
 membrane:
@@ -26,8 +28,9 @@ membrane:
   layers: 79
   middle_spacing: 0.6        # centre spacing in the middle ring, sphere diameters
   end_spacing: 0.75          # ... in the end rings (fewer spheres)
-  bond_normal_stiffness_n_per_m: 100
-  bond_shear_stiffness_n_per_m: 100
+  model: physical             # the lab's latex membrane; stiff: a bonded boundary of the paper's kind
+  tensile_stiffness_n_per_m: 420   # E*t of latex: 1.4 MPa (ASTM D4767) x 0.3 mm
+  stiff_bond_stiffness_n_per_m: 1.0e4  # the stiff model's bonds (E*t about 10 kN/m)
   bond_damping_ratio: 0.7
   material:
     density_kg_per_m3: 2770
@@ -44,7 +47,7 @@ platen:                      # rigid platens and the mould; mu 1: the grains mee
   normal_damping_ratio: 0.7
   tangential_damping_ratio: 0.7
 preparation:
-  compaction_friction: 0.3   # 0 would give the densest packing
+  compaction_friction: 0.1   # 0 would give the densest packing
   compaction_speed_mps: 0.2
   rest_speed_fraction: 0.1     # at rest: rms speed below this x the shearing platen speed
   stress_tolerance: 0.02

@@ -97,6 +97,36 @@ fn a_bad_sweep_case_is_named_before_any_run() {
 }
 
 #[test]
+fn a_bad_calibration_grid_is_named_before_any_run() {
+    for (args, needle) in [
+        (
+            &["calibrate", "--mu-r", "0,-0.1", "--quiet"][..],
+            "grains.rolling_friction_coefficient",
+        ),
+        (
+            &["calibrate", "--shard", "2/2", "--quiet"][..],
+            "0 <= K < N",
+        ),
+        (
+            &["calibrate", "--shard", "0/2", "--quiet"][..],
+            "--shard needs --out-dir",
+        ),
+        (
+            &["calibrate", "--membrane", "rubber", "--quiet"][..],
+            "physical or stiff",
+        ),
+        (
+            &["triaxial", "--membrane", "rubber", "--quiet"][..],
+            "physical or stiff",
+        ),
+    ] {
+        let o = lunar_dust(args);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        assert!(stderr(&o).contains(needle), "{args:?}: {}", stderr(&o));
+    }
+}
+
+#[test]
 fn every_subcommand_has_help() {
     let o = lunar_dust(&["--help"]);
     let top = String::from_utf8_lossy(&o.stdout).into_owned();

@@ -136,6 +136,9 @@ impl TriaxialBars {
             TriaxialProgress::Cached(path) => {
                 eprintln!("using the compacted specimen cached at {}", path.display());
             }
+            TriaxialProgress::Stored(path) => {
+                eprintln!("{}done before: {}", self.prefix, path.display());
+            }
             TriaxialProgress::Compacting { height_m, target_m } => {
                 let b = self
                     .bar

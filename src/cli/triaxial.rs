@@ -52,6 +52,13 @@ pub struct TriaxialArgs {
     /// Grain friction coefficient.
     #[arg(long)]
     pub mu: Option<f64>,
+    /// Grain rolling friction coefficient μr (0: no rolling resistance).
+    #[arg(long)]
+    pub mu_r: Option<f64>,
+    /// The membrane: physical (the lab's latex) or stiff (a bonded boundary of the paper's
+    /// kind) (default: the config's).
+    #[arg(long)]
+    pub membrane: Option<lunar_dust::config::triaxial::MembraneModel>,
     /// CSV of the curve (axial_strain, deviator_kpa, volumetric_strain, confining_kpa,
     /// mean_radius_m).
     #[arg(long, default_value = "triaxial.csv")]
@@ -88,6 +95,8 @@ pub fn run(a: TriaxialArgs) -> Result<()> {
         &TriaxialOverrides {
             kn_n_per_m: a.kn,
             mu: a.mu,
+            mu_r: a.mu_r,
+            membrane: a.membrane,
             confining_kpa: a.common.confining_kpa,
         },
     )?;

@@ -21,10 +21,9 @@ pub struct SpecimenConfig {
     /// Height, m (80 mm).
     pub height_m: f64,
     /// Porosity in the mould the grain count is chosen for: solid volume = (1 − n)·π·D²/4·H.
-    /// The default 0.40 with frictional compaction reads 0.35–0.37 once the membrane has
-    /// consolidated the specimen (its measured envelope; it presses into the surface voids),
-    /// near the paper's initial 0.35; compacted frictionless to 0.35 in the mould the clumps
-    /// are dense (a peak and softening already at μ = 0.3).
+    /// The default 0.37, compacted with friction 0.1, gives 0.353 at the start of shearing
+    /// (solid over the membrane's enclosed volume; the membrane presses into the surface
+    /// voids) on the reduced specimen, the paper's initial 0.35.
     pub target_porosity: f64,
     /// Smallest circumscribed radius R1, m.
     pub r1_min_m: f64,
@@ -43,12 +42,49 @@ impl Default for SpecimenConfig {
         SpecimenConfig {
             diameter_m: 0.039,
             height_m: 0.080,
-            target_porosity: 0.40,
+            target_porosity: 0.37,
             r1_min_m: 0.001,
             r1_max_m: 0.0025,
             shapes: crate::config::FineLayerConfig::default().shapes,
             shapes_file: None,
             seed: 1,
+        }
+    }
+}
+
+/// What the membrane's bonds are made as.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum MembraneModel {
+    /// The lab's latex membrane: the bonds carry the sheet's tensile stiffness
+    /// `tensile_stiffness_n_per_m` (E·t), translated by the strain-energy rule of
+    /// `docs/method.md#the-membranes-stiffness`, from consolidation on.
+    #[default]
+    Physical,
+    /// A stiff bonded-sphere boundary of the paper's kind (not a lab membrane): consolidated as
+    /// the physical one, then re-bonded at rest around the consolidated specimen with bonds of
+    /// `stiff_bond_stiffness_n_per_m`, whose hoop tension adds confinement as it bulges.
+    Stiff,
+}
+
+impl MembraneModel {
+    /// "physical" or "stiff", as in the configuration.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MembraneModel::Physical => "physical",
+            MembraneModel::Stiff => "stiff",
+        }
+    }
+}
+
+impl std::str::FromStr for MembraneModel {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "physical" => Ok(MembraneModel::Physical),
+            "stiff" => Ok(MembraneModel::Stiff),
+            _ => Err(format!("membrane {s:?}: expected physical or stiff")),
         }
     }
 }
@@ -65,12 +101,14 @@ pub struct MembraneConfig {
     pub middle_spacing: f64,
     /// Centre spacing within the end rings, in sphere diameters (larger: fewer spheres).
     pub end_spacing: f64,
-    /// Normal stiffness of a bond, N/m. Soft, so that hoop tension adds little to the
-    /// confinement: a ring bulged by ε carries `kb·ε·s` (s the spacing), which presses on the
-    /// grains with `2π/N` of that per sphere.
-    pub bond_normal_stiffness_n_per_m: f64,
-    /// Shear stiffness of a bond, N/m.
-    pub bond_shear_stiffness_n_per_m: f64,
+    /// How the bonds are made: `physical` (the default) or `stiff`.
+    pub model: MembraneModel,
+    /// Tensile stiffness of the lab's membrane, Young's modulus times thickness E·t, N/m: latex
+    /// of E = 1.4 MPa (the membrane modulus of ASTM D4767's membrane correction) and 0.3 mm,
+    /// 420 N/m. Its hoop tension adds `E·t·εθ/R` to the confinement: 0.2 kPa at 1 % bulge.
+    pub tensile_stiffness_n_per_m: f64,
+    /// Bond stiffness (normal = shear) of the `stiff` model, N/m.
+    pub stiff_bond_stiffness_n_per_m: f64,
     /// Damping ratio of the bonds.
     pub bond_damping_ratio: f64,
     /// Contact properties of the membrane spheres against grains (friction 0: a lubricated
@@ -85,8 +123,9 @@ impl Default for MembraneConfig {
             layers: 79,
             middle_spacing: 0.6,
             end_spacing: 0.75,
-            bond_normal_stiffness_n_per_m: 100.0,
-            bond_shear_stiffness_n_per_m: 100.0,
+            model: MembraneModel::Physical,
+            tensile_stiffness_n_per_m: 420.0,
+            stiff_bond_stiffness_n_per_m: 1.0e4,
             bond_damping_ratio: 0.7,
             material: Material {
                 name: "membrane".into(),
@@ -102,15 +141,16 @@ impl Default for MembraneConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct PreparationConfig {
     /// Grain friction while the top platen compacts the loose grains inside the rigid mould
-    /// (0: frictionless grains slide into their densest packing; the default 0.3, the grains'
-    /// own, gives a medium-dense one).
+    /// (0: frictionless grains slide into their densest packing; the default 0.1 reaches the
+    /// target porosity of 0.37 in the mould).
     pub compaction_friction: f64,
     /// Speed of the top platen during compaction, m/s.
     pub compaction_speed_mps: f64,
     /// Consolidation ends when the bodies' rms speed is below this fraction of
     /// the shearing platen speed (`loading.axial_strain_rate_per_s × height`).
     pub rest_speed_fraction: f64,
-    /// Consolidation ends when σ1 and the membrane's pressure are within this fraction of σ2.
+    /// Consolidation ends when σ1 and the applied confining stress are within this fraction
+    /// of σ2 (and the grains are at rest).
     pub stress_tolerance: f64,
     /// Longest simulated time a phase may take, s (beyond it the run stops with an error).
     pub max_phase_time_s: f64,
@@ -119,7 +159,7 @@ pub struct PreparationConfig {
 impl Default for PreparationConfig {
     fn default() -> Self {
         PreparationConfig {
-            compaction_friction: 0.3,
+            compaction_friction: 0.1,
             compaction_speed_mps: 0.2,
             rest_speed_fraction: 0.1,
             stress_tolerance: 0.02,
@@ -317,13 +357,19 @@ impl TriaxialConfig {
         ] {
             in_range(k, v, 0.2, 0.95, "must lie in [0.2, 0.95] sphere diameters")?;
         }
-        positive(
-            "membrane.bond_normal_stiffness_n_per_m",
-            m.bond_normal_stiffness_n_per_m,
+        in_range(
+            "membrane.tensile_stiffness_n_per_m",
+            m.tensile_stiffness_n_per_m,
+            1.0,
+            1e7,
+            "must lie in [1, 1e7] N/m",
         )?;
-        positive(
-            "membrane.bond_shear_stiffness_n_per_m",
-            m.bond_shear_stiffness_n_per_m,
+        in_range(
+            "membrane.stiff_bond_stiffness_n_per_m",
+            m.stiff_bond_stiffness_n_per_m,
+            1.0,
+            1e9,
+            "must lie in [1, 1e9] N/m",
         )?;
         if !(m.bond_damping_ratio.is_finite() && (0.0..1.0).contains(&m.bond_damping_ratio)) {
             return Err(invalid(

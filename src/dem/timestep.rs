@@ -94,6 +94,10 @@ pub struct Partner {
     pub inv_mass: f64,
     /// Largest `R²/I` of a partner of this kind, 1/kg.
     pub rot_inv: f64,
+    /// The pair's rolling stiffness over R*², `2.25·kn·μr²` (0: no rolling resistance), N/m.
+    pub rolling_stiffness_coef: f64,
+    /// Its dashpot over `R*²·sqrt(m_eff)`, `2βr·sqrt(coef)`.
+    pub rolling_dashpot_coef: f64,
 }
 
 /// The result, with the mode that limits each figure.
@@ -172,6 +176,20 @@ impl StepEstimator {
                 mode_step((p.ks * inv_t).sqrt(), beta_t),
                 || format!("tangential contact of {label} with {}", p.label),
             );
+            if p.rolling_stiffness_coef > 0.0 {
+                // The rolling spring kr = coef·R*² turns both bodies against each other:
+                // ω² = kr·(1/Ia + 1/Ib) ≤ coef·(R²/Ia + R²/Ib), R* being at most either
+                // sphere's radius and each lever at least it. Its dashpot
+                // cr = 2βr·sqrt(kr·m_eff·R*²) gives the ratio βr·sqrt(m_eff·(R²/Ia + R²/Ib)).
+                let inv_r = rot_inv + p.rot_inv;
+                let beta_r = 0.5 * p.rolling_dashpot_coef / p.rolling_stiffness_coef.sqrt()
+                    * (m_eff * inv_r).sqrt();
+                Self::offer(
+                    &mut self.bound,
+                    mode_step((p.rolling_stiffness_coef * inv_r).sqrt(), beta_r),
+                    || format!("rolling resistance of {label} with {}", p.label),
+                );
+            }
         }
         let stiffest = |k: fn(&Partner) -> f64| partners.iter().map(k).fold(0.0, f64::max);
         let softest = |k: fn(&Partner) -> f64| partners.iter().map(k).fold(f64::INFINITY, f64::min);
@@ -179,6 +197,7 @@ impl StepEstimator {
             |k: fn(&Partner) -> f64| (z - 1.0).max(0.0) * softest(k) + z.min(1.0) * stiffest(k);
         let sum_kn = contacts(|p| p.kn);
         let sum_ks = contacts(|p| p.ks);
+        let sum_kr = contacts(|p| p.rolling_stiffness_coef);
         let beta = stiffest(|p| p.beta_n).max(stiffest(|p| p.beta_s));
         Self::offer(
             &mut self.critical,
@@ -188,7 +207,7 @@ impl StepEstimator {
         for a in 0..3 {
             let lever2 = b.axis_lever_m[a].powi(2);
             let inertia = b.principal_inertia[a];
-            let omega = (2.0 * sum_ks * lever2 / inertia).sqrt();
+            let omega = ((2.0 * sum_ks + sum_kr) * lever2 / inertia).sqrt();
             Self::offer(&mut self.critical, mode_step(omega, 0.0), || {
                 format!("rotation of {label} about principal axis {a} with {z} contacts")
             });
@@ -221,6 +240,8 @@ mod tests {
             beta_s: 0.0,
             inv_mass,
             rot_inv: 0.0,
+            rolling_stiffness_coef: 0.0,
+            rolling_dashpot_coef: 0.0,
         }
     }
 
@@ -262,5 +283,38 @@ mod tests {
         // All six contacts at the lander's stiffness would have given a shorter step.
         let all_stiff = mode_step((6.0 * kl / m).sqrt(), 0.7 * 6f64.sqrt());
         assert!(translation > all_stiff * 1.1);
+    }
+
+    /// With rolling resistance of μr = 1.5 (coef = 2.25·k·μr² ≈ 5.1·k), the rolling spring
+    /// turning two like spheres against each other (ω² = coef·2·R²/I) is the fastest binary
+    /// mode and bounds the step; the multi-contact rotation counts it beside the tangential
+    /// springs; with μr = 0 nothing changes.
+    #[test]
+    fn the_rolling_spring_bounds_the_step_when_it_is_the_stiffest_mode() {
+        let (m, k, r) = (1e-3, 1e5, 1e-3);
+        let body = BodyInertia {
+            mass_kg: m,
+            principal_inertia: Vec3::repeat(0.4 * m * r * r),
+            axis_lever_m: Vec3::repeat(r),
+        };
+        let estimate = |mu_r: f64| {
+            let mut p = partner("like", k, 1.0 / m);
+            p.rot_inv = 2.5 / m;
+            p.rolling_stiffness_coef = 2.25 * k * mu_r * mu_r;
+            let mut est = StepEstimator::new(6.0, 0.8);
+            est.add_body("grain", &body, &[p]);
+            est.finish()
+        };
+        let rot = 2.5 / m;
+        let coef = 2.25 * k * 1.5 * 1.5;
+        let e = estimate(1.5);
+        let rolling = mode_step((coef * 2.0 * rot).sqrt(), 0.0);
+        assert!((e.stable_bound_s - rolling).abs() < 1e-15, "{e:?}");
+        assert!(e.bound_mode.starts_with("rolling resistance"), "{e:?}");
+        let rotation = mode_step(((2.0 * 6.0 * k + 6.0 * coef) * rot).sqrt(), 0.0);
+        assert!((e.critical_s - rotation).abs() < 1e-15, "{e:?}");
+        let without = estimate(0.0);
+        assert!(without.stable_bound_s > e.stable_bound_s);
+        assert!(!without.bound_mode.starts_with("rolling"), "{without:?}");
     }
 }

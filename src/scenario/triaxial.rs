@@ -12,23 +12,28 @@
 //! while it meets almost nothing, at `compaction_speed_mps` once it pushes) to the target
 //! height.
 //!
-//! **Consolidation** (per run): the grains take the run's kn = ks and μ, the mould is removed
-//! and the membrane put in its place: `layers` rings of spheres of radius rb whose inner surface
-//! is the mould's, more spheres in the middle rings than at the ends, each sphere bonded to its
-//! ring neighbours and to the nearest spheres of the rings above and below, all in one
-//! collision group (they overlap by design). The end rings are clamped to their platens (as the
-//! lab's O-rings); every other sphere carries a horizontal force towards the axis
+//! **Consolidation** (per run): the grains take the run's kn = ks, μ and μr, the mould is
+//! removed and the membrane put in its place: `layers` rings of spheres of radius rb whose
+//! inner surface is the mould's, more spheres in the middle rings than at the ends, each
+//! sphere bonded to its ring neighbours and to the nearest spheres of the rings above and
+//! below (bonds of the membrane's physical stiffness, [`physical_bond_stiffness`]), all in one
+//! collision group (they overlap by design). The end rings are clamped to their platens (as
+//! the lab's O-rings); every other sphere carries a horizontal force towards the axis
 //! `Fb = σ2·2π·(Ri − rb)·hi / Ni`, re-evaluated every `update_every_steps` from the ring's
 //! current mean radius `Ri` (so `Ri − rb` is the specimen's surface), its height share `hi`
 //! and its count `Ni`: the membrane applies σ2 to the grains as the specimen bulges and
-//! shortens. The top platen is servo-controlled until σ1 = σ2 and the grains are at rest.
+//! shortens. The top platen is servo-controlled until σ1 = σ2 and the grains are at rest;
+//! then the bonds are set at rest where they are (the membrane fitted to the consolidated
+//! specimen) and, for the `stiff` model, re-made with its stiffness.
 //!
 //! **Shearing**: the bottom platen (and the bottom ring) rise at `rate·H0`; each output row
 //! averages over its strain interval σ1 = Fz/(π·R²) (Fz the grains' force on the top platen,
-//! R the specimen's volume-equivalent radius `sqrt(V/(π·H))`, V from the rings' profile), the
-//! membrane's measured pressure (the grains' radial contact forces on the free rings over
-//! their area), and reports ε = platen travel / H0 and εv = (V0 − V)/V0 (contraction
-//! positive).
+//! R the specimen's volume-equivalent radius `sqrt(V/(π·H))`, V the volume the membrane
+//! encloses, from the rings' profile), the membrane's measured pressure (the grains' radial
+//! contact forces on the free rings over their area), the applied confining stress (the
+//! forces set, over the current lateral area) and the grains' Love–Weber average stress (from
+//! their contact forces, over V), and reports ε = platen travel / H0 and εv = (V0 − V)/V0
+//! (contraction positive).
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -36,9 +41,10 @@ use std::time::Instant;
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::config::TriaxialConfig;
+use crate::config::triaxial::MembraneModel;
 use crate::dem::shape::UnitShape;
 use crate::dem::{
     BodyId, BodyInit, BondParams, DemError, DemResult, Material, MaterialId, Motion, Vec3, Wall,
@@ -59,7 +65,7 @@ const TOP: usize = 1;
 const MOULD: usize = 2;
 
 /// One output row.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TriaxialSample {
     /// Axial strain ε (platen travel / H0), mean over the row's interval.
     pub axial_strain: f64,
@@ -67,19 +73,35 @@ pub struct TriaxialSample {
     pub deviator_kpa: f64,
     /// Volumetric strain (V0 − V)/V0, contraction positive.
     pub volumetric_strain: f64,
-    /// The membrane's measured confining stress, kPa.
+    /// The membrane's measured confining stress (the grains' push on it over its area), kPa:
+    /// the applied stress plus what the membrane's own tension adds.
     pub confining_kpa: f64,
+    /// The applied confining forces over the current lateral area, kPa (σ2 by design).
+    pub applied_confining_kpa: f64,
     /// The specimen's volume-equivalent radius, m.
     pub mean_radius_m: f64,
+    /// The grains' average (Love–Weber) axial stress σzz over the membrane's enclosed
+    /// volume, kPa: σ1 read from the contact forces inside.
+    pub love_axial_kpa: f64,
+    /// Their average lateral stress (σxx + σyy)/2, kPa.
+    pub love_lateral_kpa: f64,
 }
 
 /// What a run measured besides its curve.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TriaxialSummary {
     /// Grain contact stiffness kn = ks, N/m.
     pub kn_n_per_m: f64,
     /// Grain friction μ.
     pub mu: f64,
+    /// Grain rolling friction μr.
+    pub mu_r: f64,
+    /// The membrane's model: "physical" or "stiff".
+    pub membrane: String,
+    /// Its bonds' stiffness while shearing, N/m.
+    pub membrane_bond_stiffness_n_per_m: f64,
+    /// The tensile stiffness E·t those bonds stand for, N/m.
+    pub membrane_tensile_stiffness_n_per_m: f64,
     /// Confining stress σ2, kPa.
     pub confining_kpa: f64,
     /// Grains.
@@ -112,8 +134,19 @@ pub struct TriaxialSummary {
     pub drop_after_peak: f64,
     /// True if that drop exceeds 5 % (a peak followed by softening); else hardening.
     pub softening: bool,
-    /// Largest |σ_membrane − σ2|/σ2 over the rows.
+    /// Largest |σ_membrane − σ2|/σ2 over the rows (the measured push: with the membrane's
+    /// own tension).
     pub confining_max_deviation: f64,
+    /// Largest |σ_applied − σ2|/σ2 at any update while shearing (applied forces over the
+    /// current lateral area).
+    pub applied_confining_max_deviation: f64,
+    /// The measured confining stress at 4 % strain (interpolated), kPa.
+    pub confining_at_4pct_kpa: f64,
+    /// Largest relative difference, over the rows from 1 % strain on, between the deviator
+    /// read inside the specimen, `σzz(Love) − σ2 − W/(2A)` (W/(2A) half the grains' weight
+    /// over the mean section: the inside carries on average half of it on top of the top
+    /// platen's load), and the platens' `deviator_kpa`.
+    pub love_deviator_max_deviation: f64,
     /// Grains found outside the membrane or the platens at the end.
     pub escaped_grains: usize,
     /// Consolidation steps.
@@ -140,7 +173,7 @@ impl TriaxialSummary {
 }
 
 /// A finished run.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct TriaxialRun {
     /// Rows, ε ascending (the first is the consolidated state).
     pub samples: Vec<TriaxialSample>,
@@ -153,6 +186,8 @@ pub struct TriaxialRun {
 pub enum TriaxialProgress {
     /// The compacted specimen was found in the cache.
     Cached(PathBuf),
+    /// A calibration point's finished run was found in its store.
+    Stored(PathBuf),
     /// Compacting in the mould: current height over the target.
     Compacting {
         /// Top platen height, m.
@@ -586,6 +621,22 @@ struct Profile {
 struct Membrane {
     rings: Vec<Ring>,
     rb: f64,
+    /// The physical model's bonds, N/m.
+    physical: BondParams,
+    /// The stiff model's bonds.
+    stiff: BondParams,
+    /// E·t of the stiff model's bonds by the same rule, N/m.
+    stiff_tensile_n_per_m: f64,
+}
+
+/// Bond stiffness k (normal = shear) of a bonded-sphere sheet of tensile stiffness `e_t`
+/// (E·t, N/m), by strain energy: under a uniform hoop strain ε a bond of length L whose hoop
+/// component is L·c stretches by ε·L·c² and shears by ε·L·c·s (s its axial share), storing
+/// `½k·ε²·L²·c²` with ks = kn; the sheet of area A stores `½·E·t·ε²·A` (uniaxial hoop
+/// stress, axial stress free). Equal energies give `k = E·t·A / Σ L²·c²`
+/// (`hoop_moment_m2` = Σ L²·c², the strain-energy equivalence of Qu et al. 2019).
+pub fn physical_bond_stiffness(e_t_n_per_m: f64, sheet_area_m2: f64, hoop_moment_m2: f64) -> f64 {
+    e_t_n_per_m * sheet_area_m2 / hoop_moment_m2
 }
 
 impl Membrane {
@@ -618,41 +669,70 @@ impl Membrane {
             }
             rings.push(Ring { bodies, free });
         }
-        let params = BondParams {
-            normal_stiffness_n_per_m: m.bond_normal_stiffness_n_per_m,
-            shear_stiffness_n_per_m: m.bond_shear_stiffness_n_per_m,
-            damping_ratio: m.bond_damping_ratio,
-        };
         let angle = |j: usize, n: usize, i: usize| {
             std::f64::consts::TAU * (j as f64 + if i % 2 == 0 { 0.0 } else { 0.5 }) / n as f64
         };
+        // Every bond first (each sphere to its ring neighbour; each sphere to the nearest, by
+        // angle, of the next ring and each sphere of the next ring to the nearest of this one,
+        // once per pair), so that the physical stiffness can be read off their geometry.
+        let mut pairs: Vec<(BodyId, BodyId)> = Vec::new();
         for i in 0..layers {
             let n = rings[i].bodies.len();
             for j in 0..n {
-                world.add_bond(rings[i].bodies[j], rings[i].bodies[(j + 1) % n], params)?;
+                pairs.push((rings[i].bodies[j], rings[i].bodies[(j + 1) % n]));
             }
             if i + 1 == layers {
                 continue;
             }
-            // Each sphere to the nearest (by angle) of the next ring, and each sphere of the
-            // next ring to the nearest of this one, once per pair.
             let up = rings[i + 1].bodies.len();
             let nearest = |a: f64, count: usize, ring: usize| -> usize {
                 let phase = if ring % 2 == 0 { 0.0 } else { 0.5 };
                 let t = a / std::f64::consts::TAU * count as f64 - phase;
                 (t.round() as i64).rem_euclid(count as i64) as usize
             };
-            let mut pairs: Vec<(usize, usize)> = (0..n)
+            let mut between: Vec<(usize, usize)> = (0..n)
                 .map(|j| (j, nearest(angle(j, n, i), up, i + 1)))
                 .chain((0..up).map(|k| (nearest(angle(k, up, i + 1), n, i), k)))
                 .collect();
-            pairs.sort_unstable();
-            pairs.dedup();
-            for (j, k) in pairs {
-                world.add_bond(rings[i].bodies[j], rings[i + 1].bodies[k], params)?;
-            }
+            between.sort_unstable();
+            between.dedup();
+            pairs.extend(
+                between
+                    .into_iter()
+                    .map(|(j, k)| (rings[i].bodies[j], rings[i + 1].bodies[k])),
+            );
         }
-        Ok(Membrane { rings, rb })
+        let sheet_area_m2 = std::f64::consts::TAU * ring_r * (layers - 1) as f64 * pitch;
+        let hoop_moment_m2: f64 = pairs
+            .iter()
+            .map(|&(a, b)| {
+                let d = world.position(b) - world.position(a);
+                d.norm_squared() - d.z * d.z
+            })
+            .sum();
+        let physical =
+            physical_bond_stiffness(m.tensile_stiffness_n_per_m, sheet_area_m2, hoop_moment_m2);
+        let params = BondParams {
+            normal_stiffness_n_per_m: physical,
+            shear_stiffness_n_per_m: physical,
+            damping_ratio: m.bond_damping_ratio,
+        };
+        for &(a, b) in &pairs {
+            world.add_bond(a, b, params)?;
+        }
+        let stiff = BondParams {
+            normal_stiffness_n_per_m: m.stiff_bond_stiffness_n_per_m,
+            shear_stiffness_n_per_m: m.stiff_bond_stiffness_n_per_m,
+            damping_ratio: m.bond_damping_ratio,
+        };
+        let stiff_tensile = stiff.normal_stiffness_n_per_m * hoop_moment_m2 / sheet_area_m2;
+        Ok(Membrane {
+            rings,
+            rb,
+            physical: params,
+            stiff,
+            stiff_tensile_n_per_m: stiff_tensile,
+        })
     }
 
     fn sphere_count(&self) -> usize {
@@ -701,6 +781,42 @@ impl Membrane {
         Ok(())
     }
 
+    /// The confining forces the free rings carry now (read back from the world), their
+    /// components along the surface's inward normal summed, over the current lateral area of
+    /// the specimen's surface: the surface of revolution through the rings' inner profile
+    /// between the free rings' outer share bounds (frusta), Pa. The check on
+    /// [`Membrane::apply_pressure`]: it equals σ2 while the shares stand for the surface.
+    fn applied_pressure(&self, world: &World, p: &Profile) -> f64 {
+        let r = |i: usize| p.rings[i].1 - self.rb;
+        let last = p.rings.len() - 1;
+        let mut force = 0.0;
+        for (i, ring) in self.rings.iter().enumerate() {
+            if !ring.free {
+                continue;
+            }
+            // The surface's slope dr/dz at the ring, from its neighbours.
+            let slope = (r(i + 1) - r(i - 1)) / (p.rings[i + 1].0 - p.rings[i - 1].0);
+            let cos = 1.0 / (1.0 + slope * slope).sqrt();
+            for &b in &ring.bodies {
+                let x = world.position(b);
+                let rho = (x.x * x.x + x.y * x.y).sqrt().max(f64::MIN_POSITIVE);
+                let f = world.bodies().applied_force[world.index(b)];
+                force -= cos * (f.x * x.x + f.y * x.y) / rho;
+            }
+        }
+        let mid = |a: usize, b: usize| (0.5 * (p.rings[a].0 + p.rings[b].0), 0.5 * (r(a) + r(b)));
+        let mut pts = vec![mid(0, 1)];
+        pts.extend((1..last).map(|i| (p.rings[i].0, r(i))));
+        pts.push(mid(last - 1, last));
+        let area: f64 = pts
+            .windows(2)
+            .map(|w| {
+                std::f64::consts::PI * (w[0].1 + w[1].1) * (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1)
+            })
+            .sum();
+        force / area
+    }
+
     /// The grains' radial push on the free rings over their area, Pa.
     fn measured_pressure(&self, world: &World, p: &Profile) -> f64 {
         let (mut force, mut area) = (0.0, 0.0);
@@ -740,12 +856,26 @@ impl Membrane {
     }
 }
 
+/// The grains' average (Love–Weber) stress over `volume_m3` (the membrane's enclosed
+/// volume), compression positive, Pa: the sum of their contact stress moments
+/// ([`World::contact_stress_moments`]) divided by the volume, symmetrised, negated (the
+/// moments are tension positive). In equilibrium its σzz is the platens' load over the
+/// specimen's mean section plus half the grains' weight over it: an independent reading of
+/// σ1 from the contact forces inside.
+fn love_stress(world: &World, grains: usize, volume_m3: f64) -> nalgebra::Matrix3<f64> {
+    let moments = world.contact_stress_moments();
+    let sum: nalgebra::Matrix3<f64> = moments.iter().take(grains).sum();
+    -0.5 * (sum + sum.transpose()) / volume_m3
+}
+
 /// The run's state at one update.
 struct Measure {
     /// The membrane's shape it was measured on (the pressure update uses it too).
     profile: Profile,
     sigma1_pa: f64,
     membrane_pa: f64,
+    /// [`Membrane::applied_pressure`] of the forces last set, Pa.
+    applied_pa: f64,
     radius_m: f64,
     volume_m3: f64,
 }
@@ -758,6 +888,7 @@ fn measure(world: &World, membrane: &Membrane) -> DemResult<Measure> {
     let m = Measure {
         sigma1_pa: world.wall_force(TOP).z / (std::f64::consts::PI * radius * radius),
         membrane_pa: membrane.measured_pressure(world, &p),
+        applied_pa: membrane.applied_pressure(world, &p),
         radius_m: radius,
         volume_m3: volume,
         profile: p,
@@ -828,8 +959,10 @@ pub fn run(
         let v = Vec3::new(0.0, 0.0, servo_velocity(cfg, e));
         world.set_wall_velocity(TOP, v)?;
         membrane.set_ring_velocity(&mut world, last, v)?;
+        // The membrane's own push may differ from σ2 here: its bonds, made at the mould's
+        // radius, are compressed as the specimen contracts (set at rest below).
         let settled = e.abs() < tol
-            && ((m.membrane_pa - sigma2) / sigma2).abs() < tol
+            && ((m.applied_pa - sigma2) / sigma2).abs() < tol
             && rms_speed(&world, free_mass) < rest_speed(cfg);
         calm = if settled { calm + 1 } else { 0 };
         if steps % (50 * every) < every {
@@ -864,6 +997,25 @@ pub fn run(
     );
     world.set_wall_velocity(TOP, Vec3::zeros())?;
     membrane.set_ring_velocity(&mut world, last, Vec3::zeros())?;
+    // The membrane is fitted to the consolidated specimen: its bonds are set at rest where
+    // they are, so that shearing starts without the hoop compression of the contraction (a
+    // latex sleeve wrinkles rather than bear it), and its tension counts from here.
+    world.relax_bonds()?;
+    let bonds_in_use = match cfg.membrane.model {
+        MembraneModel::Physical => (
+            membrane.physical.normal_stiffness_n_per_m,
+            cfg.membrane.tensile_stiffness_n_per_m,
+        ),
+        MembraneModel::Stiff => {
+            world.remake_bonds(membrane.stiff)?;
+            world.prepare()?;
+            (
+                membrane.stiff.normal_stiffness_n_per_m,
+                membrane.stiff_tensile_n_per_m,
+            )
+        }
+    };
+    let dt = world.dt_s();
     let (consolidation_steps, consolidation_wall_s) = (steps, started.elapsed().as_secs_f64());
     // Shearing.
     let l = &cfg.loading;
@@ -877,27 +1029,43 @@ pub fn run(
     let updates_per_row =
         ((l.sample_strain * h0 / (speed * dt * every as f64)).round() as u64).max(1);
     let rows = (l.max_axial_strain / l.sample_strain).round() as usize;
+    let start_love = love_stress(&world, grains, start.volume_m3);
     let mut samples = vec![TriaxialSample {
         axial_strain: 0.0,
         deviator_kpa: (start.sigma1_pa - sigma2) / 1e3,
         volumetric_strain: 0.0,
         confining_kpa: start.membrane_pa / 1e3,
+        applied_confining_kpa: start.applied_pa / 1e3,
         mean_radius_m: start.radius_m,
+        love_axial_kpa: start_love[(2, 2)] / 1e3,
+        love_lateral_kpa: 0.5 * (start_love[(0, 0)] + start_love[(1, 1)]) / 1e3,
     }];
     let mut shear_steps = 0u64;
+    let mut applied_max_deviation = 0.0f64;
     for _ in 0..rows {
-        let mut acc = [0.0f64; 5];
-        for _ in 0..updates_per_row {
+        let mut acc = [0.0f64; 6];
+        let (mut love_axial, mut love_lateral, mut probes) = (0.0, 0.0, 0u32);
+        let probe_every = (updates_per_row / 4).max(1);
+        for u in 0..updates_per_row {
             world.run(every)?;
             shear_steps += every;
             let m = measure(&world, &membrane)?;
             membrane.apply_pressure(&mut world, &m.profile, sigma2)?;
+            applied_max_deviation = applied_max_deviation
+                .max(((membrane.applied_pressure(&world, &m.profile) - sigma2) / sigma2).abs());
             let strain = (bottom_z(&world) - z0) / h0;
+            if (u + 1) % probe_every == 0 {
+                let sigma = love_stress(&world, grains, m.volume_m3);
+                love_axial += sigma[(2, 2)];
+                love_lateral += 0.5 * (sigma[(0, 0)] + sigma[(1, 1)]);
+                probes += 1;
+            }
             for (a, v) in acc.iter_mut().zip([
                 strain,
                 m.sigma1_pa - sigma2,
                 (start.volume_m3 - m.volume_m3) / start.volume_m3,
                 m.membrane_pa,
+                m.applied_pa,
                 m.radius_m,
             ]) {
                 *a += v;
@@ -909,7 +1077,10 @@ pub fn run(
             deviator_kpa: acc[1] / n / 1e3,
             volumetric_strain: acc[2] / n,
             confining_kpa: acc[3] / n / 1e3,
-            mean_radius_m: acc[4] / n,
+            applied_confining_kpa: acc[4] / n / 1e3,
+            mean_radius_m: acc[5] / n,
+            love_axial_kpa: love_axial / probes as f64 / 1e3,
+            love_lateral_kpa: love_lateral / probes as f64 / 1e3,
         };
         progress(TriaxialProgress::Shearing {
             strain: row.axial_strain,
@@ -946,6 +1117,15 @@ pub fn run(
                 * specimen.mean_diameter_m
                 * (cfg.grains.density_kg_per_m3 / sigma2).sqrt(),
             escaped_grains: escaped,
+            membrane_bond_stiffness_n_per_m: bonds_in_use.0,
+            membrane_tensile_stiffness_n_per_m: bonds_in_use.1,
+            applied_confining_max_deviation: applied_max_deviation,
+            half_weight_kpa: specimen.solid_volume_m3
+                * cfg.grains.density_kg_per_m3
+                * cfg.gravity_mps2
+                * h0
+                / (2.0 * start.volume_m3)
+                / 1e3,
             consolidation_steps,
             consolidation_wall_s,
             steps: shear_steps,
@@ -968,6 +1148,10 @@ struct SummaryInputs {
     platen_speed_mps: f64,
     inertial_number: f64,
     escaped_grains: usize,
+    membrane_bond_stiffness_n_per_m: f64,
+    membrane_tensile_stiffness_n_per_m: f64,
+    applied_confining_max_deviation: f64,
+    half_weight_kpa: f64,
     consolidation_steps: u64,
     consolidation_wall_s: f64,
     steps: u64,
@@ -977,14 +1161,24 @@ struct SummaryInputs {
 
 /// Deviator at strain `e` by linear interpolation between rows.
 pub fn deviator_at(samples: &[TriaxialSample], e: f64) -> f64 {
+    interpolate_at(samples, e, |r| r.deviator_kpa)
+}
+
+/// A row's quantity `q` at strain `e` by linear interpolation between rows (the last row's
+/// beyond the curve's end).
+pub fn interpolate_at(
+    samples: &[TriaxialSample],
+    e: f64,
+    q: impl Fn(&TriaxialSample) -> f64,
+) -> f64 {
     for w in samples.windows(2) {
         let (a, b) = (&w[0], &w[1]);
         if e >= a.axial_strain && e <= b.axial_strain {
             let t = (e - a.axial_strain) / (b.axial_strain - a.axial_strain).max(f64::MIN_POSITIVE);
-            return a.deviator_kpa + t * (b.deviator_kpa - a.deviator_kpa);
+            return q(a) + t * (q(b) - q(a));
         }
     }
-    samples.last().map_or(f64::NAN, |s| s.deviator_kpa)
+    samples.last().map_or(f64::NAN, q)
 }
 
 /// The curve smoothed by a running mean over ±`half` rows (the first row, the consolidated
@@ -1031,6 +1225,10 @@ fn summarise(
     TriaxialSummary {
         kn_n_per_m: cfg.grains.normal_stiffness_n_per_m,
         mu: cfg.grains.friction_coefficient,
+        mu_r: cfg.grains.rolling_friction_coefficient,
+        membrane: cfg.membrane.model.as_str().into(),
+        membrane_bond_stiffness_n_per_m: s.membrane_bond_stiffness_n_per_m,
+        membrane_tensile_stiffness_n_per_m: s.membrane_tensile_stiffness_n_per_m,
         confining_kpa: sigma2,
         grains: s.grains,
         grain_spheres: s.grain_spheres,
@@ -1051,6 +1249,16 @@ fn summarise(
             .iter()
             .map(|r| ((r.confining_kpa - sigma2) / sigma2).abs())
             .fold(0.0, f64::max),
+        applied_confining_max_deviation: s.applied_confining_max_deviation,
+        love_deviator_max_deviation: samples
+            .iter()
+            .filter(|r| r.axial_strain >= 0.01)
+            .map(|r| {
+                let q = r.love_axial_kpa - sigma2 - s.half_weight_kpa;
+                ((q - r.deviator_kpa) / r.deviator_kpa).abs()
+            })
+            .fold(0.0, f64::max),
+        confining_at_4pct_kpa: interpolate_at(samples, 0.04, |r| r.confining_kpa),
         escaped_grains: s.escaped_grains,
         consolidation_steps: s.consolidation_steps,
         consolidation_wall_s: s.consolidation_wall_s,
@@ -1060,15 +1268,24 @@ fn summarise(
     }
 }
 
-/// The run's curve as CSV (`axial_strain,deviator_kpa,volumetric_strain,confining_kpa,
-/// mean_radius_m`).
+/// The CSV header of [`to_csv`].
+pub const CSV_HEADER: &str = "axial_strain,deviator_kpa,volumetric_strain,confining_kpa,\
+    applied_confining_kpa,mean_radius_m,love_axial_kpa,love_lateral_kpa";
+
+/// The run's curve as CSV ([`CSV_HEADER`]'s columns).
 pub fn to_csv(samples: &[TriaxialSample]) -> String {
-    let mut out =
-        String::from("axial_strain,deviator_kpa,volumetric_strain,confining_kpa,mean_radius_m\n");
+    let mut out = format!("{CSV_HEADER}\n");
     for s in samples {
         out.push_str(&format!(
-            "{:.6},{:.4},{:.6},{:.4},{:.7}\n",
-            s.axial_strain, s.deviator_kpa, s.volumetric_strain, s.confining_kpa, s.mean_radius_m
+            "{:.6},{:.4},{:.6},{:.4},{:.4},{:.7},{:.4},{:.4}\n",
+            s.axial_strain,
+            s.deviator_kpa,
+            s.volumetric_strain,
+            s.confining_kpa,
+            s.applied_confining_kpa,
+            s.mean_radius_m,
+            s.love_axial_kpa,
+            s.love_lateral_kpa
         ));
     }
     out
@@ -1086,7 +1303,10 @@ mod tests {
                 deviator_kpa: q,
                 volumetric_strain: 0.0,
                 confining_kpa: 26.0,
+                applied_confining_kpa: 26.0,
                 mean_radius_m: 0.0195,
+                love_axial_kpa: q + 26.0,
+                love_lateral_kpa: 26.0,
             })
             .collect()
     }
@@ -1113,6 +1333,10 @@ mod tests {
             platen_speed_mps: 0.08,
             inertial_number: 1e-3,
             escaped_grains: 0,
+            membrane_bond_stiffness_n_per_m: 240.0,
+            membrane_tensile_stiffness_n_per_m: 420.0,
+            applied_confining_max_deviation: 0.0,
+            half_weight_kpa: 0.0,
             consolidation_steps: 1,
             consolidation_wall_s: 1.0,
             steps: 1,
@@ -1160,7 +1384,10 @@ mod tests {
         let mut lines = csv.lines();
         assert_eq!(
             lines.next(),
-            Some("axial_strain,deviator_kpa,volumetric_strain,confining_kpa,mean_radius_m")
+            Some(
+                "axial_strain,deviator_kpa,volumetric_strain,confining_kpa,\
+                 applied_confining_kpa,mean_radius_m,love_axial_kpa,love_lateral_kpa"
+            )
         );
         let row: Vec<f64> = lines
             .nth(1)
@@ -1168,6 +1395,6 @@ mod tests {
             .split(',')
             .map(|v| v.parse().unwrap())
             .collect();
-        assert_eq!(row, vec![0.01, 40.0, 0.0, 26.0, 0.0195]);
+        assert_eq!(row, vec![0.01, 40.0, 0.0, 26.0, 26.0, 0.0195, 66.0, 26.0]);
     }
 }

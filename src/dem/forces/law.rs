@@ -77,6 +77,43 @@ fn sphere_pair<T: Real>(
     [f, arm_a.cross(f), arm_b.cross(f), xi_new]
 }
 
+/// One sphere pair's contact force now, from its stored history and without advancing it
+/// (the law at a step of zero): the force on `a` and the contact point's arm from `a`'s
+/// centre, or `None` when the spheres do not touch. For measurements between steps.
+pub(crate) fn pair_force_now(
+    a: &SphereKin,
+    b: &SphereKin,
+    xi: Vec3,
+    p: &PairParams,
+    law: NormalDashpot,
+) -> Option<(Vec3, Vec3)> {
+    let d = a.pos - b.pos;
+    if d.norm() >= a.radius + b.radius {
+        return None;
+    }
+    let v3 = |v: Vec3| V3::new(v.x, v.y, v.z);
+    let k = |s: &SphereKin| KinLanes {
+        pos: v3(s.pos),
+        radius: s.radius,
+        vel: v3(s.vel),
+        omega: v3(s.omega),
+        inv_mass: s.inv_mass,
+    };
+    let pair = PairLanes {
+        kn: p.kn,
+        ks: p.ks,
+        mu: p.mu,
+        cn_coef: p.normal_dashpot_coef,
+        cs_coef: p.tangential_dashpot_coef,
+        neg_inv_ks: p.neg_inv_ks,
+    };
+    let [f, ..] = sphere_pair(&k(a), &k(b), v3(xi), &pair, 0.0, law);
+    let dist = d.norm();
+    let n = if dist > 0.0 { d / dist } else { Vec3::z() };
+    let overlap = a.radius + b.radius - dist;
+    Some((Vec3::new(f.x, f.y, f.z), -n * (a.radius - 0.5 * overlap)))
+}
+
 /// The parameters of the material pairs `params` (one per lane) in lane form.
 #[inline(always)]
 fn pair_lanes<const N: usize>(params: &[PairParams; N]) -> PairLanes<Lanes<N>> {

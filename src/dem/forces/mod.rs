@@ -37,6 +37,7 @@ mod sums;
 mod test_support;
 
 pub use dispatch::law_variant;
+pub(crate) use law::pair_force_now;
 pub use sums::{CrossView, SphereSum, SphereSums, block_spheres};
 
 use super::Vec3;

@@ -310,4 +310,32 @@ impl World {
         self.forces_valid = false;
         Ok(self.bonds.len() - 1)
     }
+
+    /// Sets every bond at rest where its bodies are now: the rest length becomes the present
+    /// distance and the shear history is cleared; the stiffness stays (so the step does). A
+    /// bonded membrane so conforms to a specimen that moves under it without carrying the
+    /// hoop compression a thin membrane would wrinkle rather than bear.
+    pub fn relax_bonds(&mut self) -> DemResult<()> {
+        for k in 0..self.bonds.len() {
+            let (a, b) = (self.bonds.a[k], self.bonds.b[k]);
+            let len = (self.position(b) - self.position(a)).norm();
+            require_positive(format!("bond[{k}].rest_length_m"), len)?;
+            self.bonds.rest_length_m[k] = len;
+            self.bonds.shear_m[k] = Vec3::zeros();
+        }
+        self.forces_valid = false;
+        Ok(())
+    }
+
+    /// Makes every bond anew at rest where its bodies are now: the rest length becomes the
+    /// present distance, the shear history is cleared and the parameters become `params`. A
+    /// bonded boundary can so be set around a specimen that reached its state under other
+    /// bonds (the step is re-estimated before the next step).
+    pub fn remake_bonds(&mut self, params: BondParams) -> DemResult<()> {
+        params.validate("remade bonds")?;
+        self.relax_bonds()?;
+        self.bonds.params.fill(params);
+        self.structure_dirty = true;
+        Ok(())
+    }
 }

@@ -32,6 +32,7 @@ mod build;
 mod reorder;
 mod state;
 mod step;
+mod stress;
 mod time_step;
 
 use std::sync::Arc;

@@ -65,6 +65,8 @@ impl World {
                         beta_s: p.beta_s,
                         inv_mass: im,
                         rot_inv: ri,
+                        rolling_stiffness_coef: p.rolling_stiffness_coef,
+                        rolling_dashpot_coef: p.rolling_dashpot_coef,
                     });
                 }
             }
