@@ -311,8 +311,14 @@ fn a_rolling_sphere_rolls_out_as_in_lammps() {
     std::fs::create_dir_all(&dir).unwrap();
     let out = dir.join("roll.txt");
     std::fs::write(dir.join("in.roll"), case.lammps_deck(&out)).unwrap();
+    // Debian's LAMMPS is an Open MPI program: one process, kept on shared memory and
+    // loopback (the machines' network rule), allowed to run as root.
     let o = std::process::Command::new(lmp)
         .args(["-in", "in.roll", "-log", "none", "-screen", "none"])
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_btl", "self,vader")
+        .env("OMPI_MCA_oob_tcp_if_include", "lo")
         .current_dir(&dir)
         .output()
         .expect("runs lmp");
