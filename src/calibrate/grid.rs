@@ -107,6 +107,7 @@ impl CalibrationGrid {
 struct StoredPoint {
     /// [`run_fingerprint`] of the configuration that ran.
     fingerprint: String,
+    /// The row it gave (for readers of the file; a later call derives it from the run).
     row: CalibrationRow,
     run: TriaxialRun,
 }
@@ -264,7 +265,9 @@ fn run_point(
         progress(TriaxialProgress::Stored(
             path.clone().expect("stored has a path"),
         ));
-        return Ok((s.row, s.run));
+        // The row is derived again from the stored run (the file's copy is for readers).
+        let row = CalibrationRow::of(p, grid.membrane, &s.run, &base.lab_curve.points);
+        return Ok((row, s.run));
     }
     let run = triaxial::run(&cfg, specimen, &mut |q| progress(q)).map_err(|e| e.to_string())?;
     let row = CalibrationRow::of(p, grid.membrane, &run, &base.lab_curve.points);

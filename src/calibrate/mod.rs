@@ -130,8 +130,13 @@ fn misfit_strains(lab: &[[f64; 2]]) -> Vec<f64> {
         .collect()
 }
 
+/// The curve smoothed over ±0.5 % strain, as the run's summary smooths it (the rows'
+/// spacing read off the rows after the first, which stands for the consolidated state).
 fn smoothed_curve(samples: &[TriaxialSample]) -> Vec<(f64, f64)> {
-    let step = samples.get(1).map_or(0.0025, |s| s.axial_strain.max(1e-6));
+    let step = match samples {
+        [_, a, b, ..] => (b.axial_strain - a.axial_strain).max(1e-6),
+        _ => 0.0025,
+    };
     smoothed(samples, ((0.005 / step).round() as usize).max(1))
 }
 
