@@ -1,9 +1,10 @@
 # The paper's triaxial test (Lu et al. 2011; docs/method.md#triaxial-test): the lab
 # specimen, 39 mm x 80 mm, of the four clump shapes with R1 1-2.5 mm at 2770 kg/m^3, inside
 # a membrane of 1 mm spheres in 79 rings, confined at 26 kPa and sheared to 10 % axial strain.
-# The grains are compacted with friction 0.1 to porosity 0.37 in a rigid mould; under the
-# membrane at 26 kPa the porosity on the membrane's enclosed volume is then about 0.35 when
-# shearing starts (the paper's initial porosity).
+# The grains are compacted with friction 0.1 towards porosity 0.37 in a rigid mould; under
+# the membrane at 26 kPa the porosity on the membrane's enclosed volume is then 0.353 when
+# shearing starts on the reduced test specimen (the paper's 0.35), but 0.338 with these
+# finer grains (measured; 0.356 in the mould), denser than the paper's.
 # Every key is shown with its default; a file need only name what it changes.
 gravity_mps2: 9.81
 specimen:

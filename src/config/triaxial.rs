@@ -23,7 +23,8 @@ pub struct SpecimenConfig {
     /// Porosity in the mould the grain count is chosen for: solid volume = (1 − n)·π·D²/4·H.
     /// The default 0.37, compacted with friction 0.1, gives 0.353 at the start of shearing
     /// (solid over the membrane's enclosed volume; the membrane presses into the surface
-    /// voids) on the reduced specimen, the paper's initial 0.35.
+    /// voids) on the reduced specimen, the paper's initial 0.35; the full-size specimen's
+    /// finer grains pack denser (0.338).
     pub target_porosity: f64,
     /// Smallest circumscribed radius R1, m.
     pub r1_min_m: f64,
