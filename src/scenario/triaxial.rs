@@ -1051,8 +1051,9 @@ pub fn run(
             shear_steps += every;
             let m = measure(&world, &membrane)?;
             membrane.apply_pressure(&mut world, &m.profile, sigma2)?;
-            applied_max_deviation = applied_max_deviation
-                .max(((membrane.applied_pressure(&world, &m.profile) - sigma2) / sigma2).abs());
+            // The forces that acted over the last interval, against the area they now face.
+            applied_max_deviation =
+                applied_max_deviation.max(((m.applied_pa - sigma2) / sigma2).abs());
             let strain = (bottom_z(&world) - z0) / h0;
             if (u + 1) % probe_every == 0 {
                 let sigma = love_stress(&world, grains, m.volume_m3);
