@@ -51,8 +51,8 @@ enum Command {
     Descend(cli::descend::DescendArgs),
     /// Simulates the triaxial compression test: writes the stress-strain curve as CSV and PNG.
     Triaxial(cli::triaxial::TriaxialArgs),
-    /// Calibrates kn = ks and mu against the lab curve over a grid of triaxial runs, and writes
-    /// the best fit as a landing configuration.
+    /// Calibrates kn = ks, mu and mu_r against the lab curve over a grid of triaxial runs, and
+    /// writes the best fit as a landing configuration.
     Calibrate(cli::calibrate::CalibrateArgs),
     /// Throughput benchmark on the standard "settle" problem (docs/benchmark.md); with
     /// --predict, the wall time of the base-case prediction on a cached bed.
@@ -118,7 +118,7 @@ fn main() -> std::process::ExitCode {
     match result {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", cli::error_chain(&e));
             std::process::ExitCode::FAILURE
         }
     }

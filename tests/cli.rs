@@ -127,6 +127,22 @@ fn a_bad_calibration_grid_is_named_before_any_run() {
 }
 
 #[test]
+fn a_missing_file_is_named_with_its_reason_once() {
+    for args in [
+        &["calibrate", "--landing-config", "no/such.yaml", "--quiet"][..],
+        &["predict", "--config", "no/such.yaml"][..],
+        &["triaxial", "--config", "no/such.yaml", "--quiet"][..],
+    ] {
+        let o = lunar_dust(args);
+        assert!(!o.status.success(), "{args:?} succeeded");
+        let e = stderr(&o);
+        assert!(e.contains("no/such.yaml"), "{args:?}: {e}");
+        // The operating system's reason, once (not repeated as its own cause).
+        assert_eq!(e.matches("(os error 2)").count(), 1, "{args:?}: {e}");
+    }
+}
+
+#[test]
 fn every_subcommand_has_help() {
     let o = lunar_dust(&["--help"]);
     let top = String::from_utf8_lossy(&o.stdout).into_owned();

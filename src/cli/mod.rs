@@ -68,6 +68,21 @@ impl TouchdownArgs {
     }
 }
 
+/// The error and its causes as one line, `what: why: ...`. A cause whose text the message
+/// already ends with is not repeated (errors that show their source in their own message, as
+/// `path: reason`, also return it as their source).
+pub fn error_chain(e: &anyhow::Error) -> String {
+    let mut message = e.to_string();
+    for cause in e.chain().skip(1) {
+        let text = cause.to_string();
+        if !message.ends_with(&text) {
+            message.push_str(": ");
+            message.push_str(&text);
+        }
+    }
+    message
+}
+
 /// Reads a landing configuration.
 pub fn load(config: &Path) -> Result<LandingConfig> {
     Ok(LandingConfig::load(config)?)
