@@ -1,11 +1,12 @@
 # The paper's triaxial test (Lu et al. 2011; docs/method.md#triaxial-test): the lab
 # specimen, 39 mm x 80 mm, of the four clump shapes with R1 1-2.5 mm at 2770 kg/m^3, inside
 # a membrane of 1 mm spheres in 79 rings, confined at 26 kPa and sheared to 10 % axial strain.
-# The grains are compacted with friction 0.1 towards porosity 0.37 in a rigid mould; under
-# the membrane at 26 kPa the porosity on the membrane's enclosed volume is then 0.353 when
-# shearing starts on the reduced test specimen (the paper's 0.35), but 0.338 with these
-# finer grains (measured; 0.356 in the mould), denser than the paper's.
-# Every key is shown with its default; a file need only name what it changes.
+# The grains are compacted with friction 0.15 in a rigid mould (porosity 0.372 there); under
+# the membrane at 26 kPa the porosity on the membrane's enclosed volume is then 0.352-0.353
+# when shearing starts (measured), the paper's 0.35. (The default compaction friction, 0.1,
+# does that for the coarser grains of the reduced test specimen; these finer grains pack
+# denser: 0.338 with 0.1, 0.362 with 0.2, 0.373 with 0.3.)
+# Every other key is shown with its default; a file need only name what it changes.
 gravity_mps2: 9.81
 specimen:
   diameter_m: 0.039
@@ -48,7 +49,7 @@ platen:                      # rigid platens and the mould; mu 1: the grains mee
   normal_damping_ratio: 0.7
   tangential_damping_ratio: 0.7
 preparation:
-  compaction_friction: 0.1   # 0 would give the densest packing
+  compaction_friction: 0.15  # default 0.1 (see the header); 0 gives the densest packing
   compaction_speed_mps: 0.2
   rest_speed_fraction: 0.1     # at rest: rms speed below this x the shearing platen speed
   stress_tolerance: 0.02

@@ -32,6 +32,35 @@ fn the_shipped_configs_parse_and_validate() {
 }
 
 #[test]
+fn the_calibrated_landing_is_the_paper_s_with_the_fitted_contact_law() {
+    let path = std::path::Path::new("config/calibrated_lab.yaml");
+    let fitted = LandingConfig::load(path).unwrap_or_else(|e| panic!("{e}"));
+    let paper = LandingConfig::load(std::path::Path::new("config/paper_disc.yaml")).unwrap();
+    // Everything but the dust's contact law is the paper's landing.
+    assert_eq!(
+        LandingConfig {
+            dust: paper.dust.clone(),
+            ..fitted.clone()
+        },
+        paper
+    );
+    // The contact law is the one its header (written by `calibrate`) names.
+    let text = std::fs::read_to_string(path).unwrap();
+    let d = &fitted.dust;
+    let named = format!(
+        "mu = {}, mu_r = {} (",
+        d.friction_coefficient, d.rolling_friction_coefficient
+    );
+    assert!(
+        text.contains(&named),
+        "the header does not name {named}: {text}"
+    );
+    assert!(text.contains(&format!("kn = ks = {:.3e} N/m", d.normal_stiffness_n_per_m)));
+    assert_eq!(d.normal_stiffness_n_per_m, d.tangential_stiffness_n_per_m);
+    assert!(text.contains("with the physical membrane"), "{text}");
+}
+
+#[test]
 fn unknown_keys_are_refused_with_their_name_and_place() {
     let e = LandingConfig::from_yaml("bed:\n  fine:\n    r1_minimum_m: 0.002\n", "test.yaml")
         .unwrap_err();

@@ -47,6 +47,9 @@ fn run_with(o: TriaxialOverrides, rate_factor: f64, max_strain: f64) -> Triaxial
     let base = base();
     let mut cfg = calibrate::with_overrides(&base, &o).expect("overrides");
     cfg.loading.axial_strain_rate_per_s *= rate_factor;
+    // The same rest speed ends the consolidation (a fraction of the shearing speed): every
+    // rate shears the same consolidated specimen.
+    cfg.preparation.rest_speed_fraction /= rate_factor;
     cfg.loading.max_axial_strain = max_strain;
     ensure_specimen(&base);
     calibrate::run_on(&base, &cfg, &mut |_| {}).expect("triaxial run")
@@ -282,6 +285,12 @@ fn halving_the_loading_speed_leaves_the_curve_unchanged() {
     let fast = base_run();
     let slow = run(1e5, 0.3, 0.5, 0.05);
     assert!((slow.summary.inertial_number - 0.5 * fast.summary.inertial_number).abs() < 1e-12);
+    // Both shear the same consolidated specimen (the consolidation does not see the rate).
+    assert_eq!(slow.summary.porosity_initial, fast.summary.porosity_initial);
+    assert_eq!(
+        slow.summary.consolidation_steps,
+        fast.summary.consolidation_steps
+    );
     // The curve at both speeds from 1.5 % (past the first steep rise, where inertia shows
     // most) to 5 %.
     let strains = [0.015, 0.02, 0.025, 0.03, 0.035, 0.04, 0.045, 0.05];
@@ -295,10 +304,11 @@ fn halving_the_loading_speed_leaves_the_curve_unchanged() {
     let mean_fast = pairs.iter().map(|p| p.0).sum::<f64>() / pairs.len() as f64;
     let mean_gap = pairs.iter().map(|p| (p.0 - p.1).abs()).sum::<f64>() / pairs.len() as f64;
     eprintln!("mean |difference| {mean_gap:.2} kPa over a mean of {mean_fast:.1} kPa");
-    // This small specimen has a small rate effect of its own (its inertial number is 2e-3)
-    // and realization noise on top: changes of the last bit in the arithmetic (the order of
-    // the sums, an equal rewrite of one factor of the law) moved this gap between 6 % and
-    // 16 % of the mean. 20 % keeps rounding from deciding the test.
+    // This small specimen of coarse grains (inertial number 2e-3) is rate-sensitive: halving
+    // the speed lowers its curve by 15 % (measured, both rates shearing one consolidated
+    // specimen), where the full-size specimen's moves by 0.4 % (docs/validation.md, loading
+    // rate). Realization noise adds to it: changes of the last bit in the arithmetic moved
+    // the gap between 6 % and 16 % of the mean. 20 % keeps rounding from deciding the test.
     assert!(
         mean_gap < 0.20 * mean_fast,
         "halving the speed moved the curve by {mean_gap:.2} kPa on average ({mean_fast:.1} kPa)"

@@ -151,7 +151,8 @@ pub fn points_dir(dir: &Path) -> PathBuf {
 
 /// Runs the points of `shard` (those not already in `store`, when given), `jobs` at a time,
 /// each with `base.threads` threads (0: the cores shared among the jobs), and returns the
-/// shard's calibration. The compacted specimen is made (or read) once, before the runs. A
+/// shard's calibration. The compacted specimen is made (or read) once, before the runs (not at
+/// all when the store holds every point). A
 /// point whose run fails is recorded in [`Calibration::failed`] and the others go on; it is
 /// an error only if every point fails. `progress` gets (point index in the shard, points in
 /// the shard, progress).
@@ -189,11 +190,27 @@ pub fn run_grid(
     } else {
         (cores / jobs).max(1)
     };
-    // One compacted specimen serves the whole grid: read (or made) once.
-    let specimen = triaxial::load_or_compact(
-        &super::specimen_config(base, &grid.config(base, &points[0])?),
-        &mut |p| progress(0, total, p),
-    )?;
+    // One compacted specimen serves the whole grid: read (or made) once, unless the store
+    // holds every point (then nothing runs and no specimen is needed).
+    let all_stored = store.is_some_and(|d| {
+        points.iter().all(|p| {
+            grid.config(base, p).is_ok_and(|cfg| {
+                stored(
+                    &points_dir(d).join(p.file_name(grid.membrane)),
+                    &run_fingerprint(&cfg),
+                )
+                .is_some()
+            })
+        })
+    });
+    let specimen = if all_stored {
+        None
+    } else {
+        Some(triaxial::load_or_compact(
+            &super::specimen_config(base, &grid.config(base, &points[0])?),
+            &mut |p| progress(0, total, p),
+        )?)
+    };
     let results: Vec<Mutex<Option<PointResult>>> = (0..total).map(|_| Mutex::new(None)).collect();
     let next = AtomicUsize::new(0);
     std::thread::scope(|scope| {
@@ -205,7 +222,7 @@ pub fn run_grid(
                         break;
                     }
                     let p = points[k];
-                    let r = run_point(base, grid, &p, threads, &specimen, store, &|q| {
+                    let r = run_point(base, grid, &p, threads, specimen.as_ref(), store, &|q| {
                         progress(k, total, q)
                     });
                     *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
@@ -253,7 +270,7 @@ fn run_point(
     grid: &CalibrationGrid,
     p: &GridPoint,
     threads: usize,
-    specimen: &triaxial::CompactedSpecimen,
+    specimen: Option<&triaxial::CompactedSpecimen>,
     store: Option<&Path>,
     progress: &dyn Fn(TriaxialProgress),
 ) -> PointResult {
@@ -269,6 +286,8 @@ fn run_point(
         let row = CalibrationRow::of(p, grid.membrane, &s.run, &base.lab_curve.points);
         return Ok((row, s.run));
     }
+    let specimen =
+        specimen.ok_or_else(|| "its stored result went missing during the grid".to_string())?;
     let run = triaxial::run(&cfg, specimen, &mut |q| progress(q)).map_err(|e| e.to_string())?;
     let row = CalibrationRow::of(p, grid.membrane, &run, &base.lab_curve.points);
     if let Some(f) = &path {

@@ -142,8 +142,9 @@ impl Default for MembraneConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct PreparationConfig {
     /// Grain friction while the top platen compacts the loose grains inside the rigid mould
-    /// (0: frictionless grains slide into their densest packing; the default 0.1 reaches the
-    /// target porosity of 0.37 in the mould).
+    /// (0: frictionless grains slide into their densest packing). It sets the porosity: with
+    /// the default 0.1 the reduced test specimen is at 0.353 when shearing starts; the paper's
+    /// finer grains need 0.15 for 0.35 (`config/triaxial_paper.yaml`).
     pub compaction_friction: f64,
     /// Speed of the top platen during compaction, m/s.
     pub compaction_speed_mps: f64,

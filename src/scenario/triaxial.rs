@@ -44,7 +44,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::config::TriaxialConfig;
-use crate::config::triaxial::MembraneModel;
+use crate::config::triaxial::{LoadingConfig, MembraneModel, PreparationConfig};
 use crate::dem::shape::UnitShape;
 use crate::dem::{
     BodyId, BodyInit, BondParams, DemError, DemResult, Material, MaterialId, Motion, Vec3, Wall,
@@ -246,6 +246,12 @@ struct SpecimenKey<'a> {
     grains: MaterialKey<'a>,
     platen: MaterialKey<'a>,
     preparation: &'a crate::config::triaxial::PreparationConfig,
+    /// σ2 and the servo's update interval of the relief in the mould, when not the defaults
+    /// (left out at the defaults, so that the keys of specimens made before do not change).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    confining_kpa: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    update_every_steps: Option<u64>,
     shapes: &'a [UnitShape],
     threads_independent: bool,
 }
@@ -267,7 +273,17 @@ pub fn specimen_fingerprint(cfg: &TriaxialConfig) -> DemResult<u64> {
         },
         grains: (&cfg.grains).into(),
         platen: (&cfg.platen).into(),
-        preparation: &cfg.preparation,
+        // The consolidation's keys do not shape the compacted specimen: at their defaults in
+        // the key, so a run may change them and keep the cached specimen.
+        preparation: &PreparationConfig {
+            rest_speed_fraction: PreparationConfig::default().rest_speed_fraction,
+            stress_tolerance: PreparationConfig::default().stress_tolerance,
+            ..cfg.preparation.clone()
+        },
+        confining_kpa: Some(cfg.loading.confining_kpa)
+            .filter(|&k| k != LoadingConfig::default().confining_kpa),
+        update_every_steps: Some(cfg.loading.update_every_steps)
+            .filter(|&n| n != LoadingConfig::default().update_every_steps),
         shapes: &shapes,
         threads_independent: true,
     };
@@ -1295,6 +1311,32 @@ pub fn to_csv(samples: &[TriaxialSample]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_specimen_key_follows_the_compaction_not_the_run() {
+        let base = TriaxialConfig::default();
+        let key = specimen_fingerprint(&base).unwrap();
+        // (A run's own kn, μ, μr and σ2 reach the key through `calibrate::specimen_config`,
+        // which puts the base's in their place.)
+        let mut run = base.clone();
+        run.loading.axial_strain_rate_per_s = 0.5;
+        run.loading.max_axial_strain = 0.05;
+        run.preparation.rest_speed_fraction = 0.2;
+        run.preparation.stress_tolerance = 0.01;
+        run.threads = 1;
+        assert_eq!(specimen_fingerprint(&run).unwrap(), key);
+        for change in [
+            |c: &mut TriaxialConfig| c.preparation.compaction_friction = 0.15,
+            |c: &mut TriaxialConfig| c.loading.confining_kpa = 50.0,
+            |c: &mut TriaxialConfig| c.loading.update_every_steps = 10,
+            |c: &mut TriaxialConfig| c.specimen.target_porosity = 0.38,
+            |c: &mut TriaxialConfig| c.specimen.seed = 2,
+        ] {
+            let mut other = base.clone();
+            change(&mut other);
+            assert_ne!(specimen_fingerprint(&other).unwrap(), key);
+        }
+    }
 
     fn rows(points: &[(f64, f64)]) -> Vec<TriaxialSample> {
         points
