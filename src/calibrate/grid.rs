@@ -190,20 +190,20 @@ pub fn run_grid(
     } else {
         (cores / jobs).max(1)
     };
-    // One compacted specimen serves the whole grid: read (or made) once, unless the store
-    // holds every point (then nothing runs and no specimen is needed).
-    let all_stored = store.is_some_and(|d| {
-        points.iter().all(|p| {
-            grid.config(base, p).is_ok_and(|cfg| {
-                stored(
-                    &points_dir(d).join(p.file_name(grid.membrane)),
-                    &run_fingerprint(&cfg),
-                )
-                .is_some()
-            })
+    // The points the store holds for this configuration, read once.
+    let held: Vec<Option<StoredPoint>> = points
+        .iter()
+        .map(|p| {
+            let cfg = grid.config(base, p).ok()?;
+            stored(
+                &points_dir(store?).join(p.file_name(grid.membrane)),
+                &run_fingerprint(&cfg),
+            )
         })
-    });
-    let specimen = if all_stored {
+        .collect();
+    // One compacted specimen serves the whole grid: read (or made) once, unless the store
+    // holds every point (then nothing runs).
+    let specimen = if held.iter().all(Option::is_some) {
         None
     } else {
         Some(triaxial::load_or_compact(
@@ -222,9 +222,15 @@ pub fn run_grid(
                         break;
                     }
                     let p = points[k];
-                    let r = run_point(base, grid, &p, threads, specimen.as_ref(), store, &|q| {
-                        progress(k, total, q)
-                    });
+                    let r = run_point(
+                        base,
+                        grid,
+                        &p,
+                        threads,
+                        (specimen.as_ref(), held[k].as_ref()),
+                        store,
+                        &|q| progress(k, total, q),
+                    );
                     *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
                 }
             });
@@ -264,30 +270,28 @@ pub fn run_grid(
 /// A point's row and run, or why it failed.
 type PointResult = Result<(CalibrationRow, TriaxialRun), String>;
 
-/// One point: from the store if it holds it for this configuration, else run (and stored).
+/// One point: the store's (`held`, read for this configuration) if it has it, else run on
+/// the specimen (and stored).
 fn run_point(
     base: &TriaxialConfig,
     grid: &CalibrationGrid,
     p: &GridPoint,
     threads: usize,
-    specimen: Option<&triaxial::CompactedSpecimen>,
+    (specimen, held): (Option<&triaxial::CompactedSpecimen>, Option<&StoredPoint>),
     store: Option<&Path>,
     progress: &dyn Fn(TriaxialProgress),
 ) -> PointResult {
+    let path = store.map(|d| points_dir(d).join(p.file_name(grid.membrane)));
+    if let (Some(s), Some(f)) = (held, &path) {
+        progress(TriaxialProgress::Stored(f.clone()));
+        // The row is derived again from the stored run (the file's copy is for readers).
+        let row = CalibrationRow::of(p, grid.membrane, &s.run, &base.lab_curve.points);
+        return Ok((row, s.run.clone()));
+    }
     let mut cfg = grid.config(base, p).map_err(|e| e.to_string())?;
     cfg.threads = threads;
     let fingerprint = run_fingerprint(&cfg);
-    let path = store.map(|d| points_dir(d).join(p.file_name(grid.membrane)));
-    if let Some(s) = path.as_deref().and_then(|f| stored(f, &fingerprint)) {
-        progress(TriaxialProgress::Stored(
-            path.clone().expect("stored has a path"),
-        ));
-        // The row is derived again from the stored run (the file's copy is for readers).
-        let row = CalibrationRow::of(p, grid.membrane, &s.run, &base.lab_curve.points);
-        return Ok((row, s.run));
-    }
-    let specimen =
-        specimen.ok_or_else(|| "its stored result went missing during the grid".to_string())?;
+    let specimen = specimen.ok_or_else(|| format!("{p}: no compacted specimen"))?;
     let run = triaxial::run(&cfg, specimen, &mut |q| progress(q)).map_err(|e| e.to_string())?;
     let row = CalibrationRow::of(p, grid.membrane, &run, &base.lab_curve.points);
     if let Some(f) = &path {
