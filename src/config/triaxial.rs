@@ -24,7 +24,8 @@ pub struct SpecimenConfig {
     /// The default 0.37, compacted with friction 0.1, gives 0.353 at the start of shearing
     /// (solid over the membrane's enclosed volume; the membrane presses into the surface
     /// voids) on the reduced specimen, the paper's initial 0.35; the full-size specimen's
-    /// finer grains pack denser (0.338).
+    /// finer grains pack denser (0.338 with friction 0.1: `config/triaxial_paper.yaml`
+    /// compacts them with 0.15).
     pub target_porosity: f64,
     /// Smallest circumscribed radius R1, m.
     pub r1_min_m: f64,

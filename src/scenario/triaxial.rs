@@ -245,7 +245,7 @@ struct SpecimenKey<'a> {
     specimen: &'a crate::config::triaxial::SpecimenConfig,
     grains: MaterialKey<'a>,
     platen: MaterialKey<'a>,
-    preparation: &'a crate::config::triaxial::PreparationConfig,
+    preparation: &'a PreparationConfig,
     /// σ2 and the servo's update interval of the relief in the mould, when not the defaults
     /// (left out at the defaults, so that the keys of specimens made before do not change).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -264,6 +264,7 @@ fn shapes(cfg: &TriaxialConfig) -> DemResult<Vec<UnitShape>> {
 /// The compacted specimen's cache key: everything that shapes it (not the run's kn, μ, σ2).
 pub fn specimen_fingerprint(cfg: &TriaxialConfig) -> DemResult<u64> {
     let shapes = shapes(cfg)?;
+    let (preparation, loading) = (PreparationConfig::default(), LoadingConfig::default());
     let key = SpecimenKey {
         format: SPECIMEN_FORMAT,
         gravity_mps2: cfg.gravity_mps2,
@@ -276,14 +277,13 @@ pub fn specimen_fingerprint(cfg: &TriaxialConfig) -> DemResult<u64> {
         // The consolidation's keys do not shape the compacted specimen: at their defaults in
         // the key, so a run may change them and keep the cached specimen.
         preparation: &PreparationConfig {
-            rest_speed_fraction: PreparationConfig::default().rest_speed_fraction,
-            stress_tolerance: PreparationConfig::default().stress_tolerance,
+            rest_speed_fraction: preparation.rest_speed_fraction,
+            stress_tolerance: preparation.stress_tolerance,
             ..cfg.preparation.clone()
         },
-        confining_kpa: Some(cfg.loading.confining_kpa)
-            .filter(|&k| k != LoadingConfig::default().confining_kpa),
+        confining_kpa: Some(cfg.loading.confining_kpa).filter(|&k| k != loading.confining_kpa),
         update_every_steps: Some(cfg.loading.update_every_steps)
-            .filter(|&n| n != LoadingConfig::default().update_every_steps),
+            .filter(|&n| n != loading.update_every_steps),
         shapes: &shapes,
         threads_independent: true,
     };
