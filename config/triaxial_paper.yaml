@@ -51,7 +51,7 @@ platen:                      # rigid platens and the mould; mu 1: the grains mee
 preparation:
   compaction_friction: 0.15  # default 0.1 (see the header); 0 gives the densest packing
   compaction_speed_mps: 0.2
-  rest_speed_fraction: 0.1     # at rest: rms speed below this x the shearing platen speed
+  rest_strain_rate_per_s: 0.1  # at rest: rms speed below this x the height (m/s)
   stress_tolerance: 0.02
   max_phase_time_s: 2.0
 loading:

@@ -3,8 +3,8 @@
 //! membrane's own target: the confining stress it applies (and the stiff boundary's extra),
 //! stiffer → larger deviator, more friction or rolling friction → larger deviator, μ = 0.5
 //! softening more than μ = 0.3, a curve that hardly changes when the loading speed halves
-//! (quasi-static), and the calibration's table, best fit, shards and fitted landing
-//! configuration.
+//! (quasi-static), and the calibration's table, best fit, density axis, shards and fitted
+//! landing configuration.
 
 use std::path::{Path, PathBuf};
 use std::sync::{Mutex, OnceLock};
@@ -47,9 +47,6 @@ fn run_with(o: TriaxialOverrides, rate_factor: f64, max_strain: f64) -> Triaxial
     let base = base();
     let mut cfg = calibrate::with_overrides(&base, &o).expect("overrides");
     cfg.loading.axial_strain_rate_per_s *= rate_factor;
-    // The same rest speed ends the consolidation (a fraction of the shearing speed): every
-    // rate shears the same consolidated specimen.
-    cfg.preparation.rest_speed_fraction /= rate_factor;
     cfg.loading.max_axial_strain = max_strain;
     ensure_specimen(&base);
     calibrate::run_on(&base, &cfg, &mut |_| {}).expect("triaxial run")
@@ -69,6 +66,7 @@ fn grid() -> &'static calibrate::Calibration {
 /// kn 1e5, μ 0.3 and 0.5, no rolling friction, the physical membrane.
 fn small_grid() -> calibrate::CalibrationGrid {
     calibrate::CalibrationGrid {
+        compaction_friction: vec![base().preparation.compaction_friction],
         kn: vec![1e5],
         mu: vec![0.3, 0.5],
         mu_r: vec![0.0],
@@ -399,6 +397,50 @@ fn calibration_names_the_best_fit_and_writes_a_landing_config() {
 }
 
 #[test]
+fn each_compaction_friction_of_a_grid_shears_its_own_specimen() {
+    // The grid's density axis: each compaction friction compacts its own specimen (cached
+    // apart), and the rows say which. The reduced specimen's coarse grains reach the mould's
+    // target height at either friction and relax to almost the same porosity, but grains
+    // assembled with more friction keep fewer contacts (Agnolin & Roux 2007, Phys. Rev. E 76,
+    // 061302), so that specimen is weaker at small strain. (The paper's finer grains also
+    // loosen, by 0.04 from friction 0.15 to 0.5: docs/validation.md.)
+    let mut base = base();
+    base.loading.max_axial_strain = 0.03;
+    ensure_specimen(&base);
+    let dense = base.preparation.compaction_friction;
+    let grid = calibrate::CalibrationGrid {
+        compaction_friction: vec![dense, 0.6],
+        kn: vec![1e5],
+        mu: vec![0.3],
+        mu_r: vec![0.0],
+        membrane: MembraneModel::Physical,
+    };
+    let c = calibrate::calibrate(&base, &grid, 2, &|_, _, _| {}).expect("grid");
+    let (d, l) = (&c.rows[0], &c.rows[1]);
+    assert_eq!((d.compaction_friction, l.compaction_friction), (dense, 0.6));
+    let key = |f: f64| {
+        let mut k = base.clone();
+        k.preparation.compaction_friction = f;
+        triaxial::specimen_fingerprint(&k).unwrap()
+    };
+    assert_ne!(key(dense), key(0.6));
+    assert_ne!(
+        c.runs[0].summary.porosity_initial,
+        c.runs[1].summary.porosity_initial
+    );
+    let q = |r: &TriaxialRun| smooth_at(r, 0.02);
+    let (qd, ql) = (q(&c.runs[0]), q(&c.runs[1]));
+    eprintln!(
+        "porosity {:.4} / {:.4}; deviator at 2 %: {qd:.1} / {ql:.1} kPa",
+        d.porosity_initial, l.porosity_initial
+    );
+    assert!(
+        ql < qd,
+        "deviator at 2 %: {ql:.1} (friction 0.6) against {qd:.1} kPa"
+    );
+}
+
+#[test]
 fn shards_of_a_grid_meet_in_the_store_and_the_whole_grid_takes_them() {
     // Two shards of a two-point grid (to 1.5 % strain), each into the same store; the whole
     // grid over the store then runs nothing and gives the shards' rows, in grid order.
@@ -406,6 +448,7 @@ fn shards_of_a_grid_meet_in_the_store_and_the_whole_grid_takes_them() {
     base.loading.max_axial_strain = 0.015;
     ensure_specimen(&base);
     let grid = calibrate::CalibrationGrid {
+        compaction_friction: vec![base.preparation.compaction_friction],
         kn: vec![1e5],
         mu: vec![0.3],
         mu_r: vec![0.0, 0.2],

@@ -1,6 +1,6 @@
-//! The calibration grid: its points (kn outer, then μ, then μr), the runs of one shard of
-//! them, `jobs` at a time, and the store that lets a shard's finished points be found by
-//! the others and by the merge.
+//! The calibration grid: its points (compaction friction outer, then kn, μ, μr), the runs of
+//! one shard of them, `jobs` at a time, and the store that lets a shard's finished points be
+//! found by the others and by the merge.
 //!
 //! A point's result is kept as `DIR/points/<point>.json` (written atomically) with the
 //! fingerprint of the configuration it ran; a later call over the same directory takes it
@@ -25,6 +25,9 @@ use crate::study::Shard;
 /// The axes of a calibration and its membrane.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CalibrationGrid {
+    /// Compaction friction values (`preparation.compaction_friction`): the specimen's packing
+    /// density, each value its own compacted specimen.
+    pub compaction_friction: Vec<f64>,
     /// kn = ks values, N/m.
     pub kn: Vec<f64>,
     /// μ values.
@@ -38,6 +41,8 @@ pub struct CalibrationGrid {
 /// One point of the grid.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct GridPoint {
+    /// The compaction friction that made the specimen.
+    pub compaction_friction: f64,
     /// kn = ks, N/m.
     pub kn: f64,
     /// μ.
@@ -50,8 +55,8 @@ impl std::fmt::Display for GridPoint {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "kn = {:e}, mu = {}, mu_r = {}",
-            self.kn, self.mu, self.mu_r
+            "compaction friction {}, kn = {:e}, mu = {}, mu_r = {}",
+            self.compaction_friction, self.kn, self.mu, self.mu_r
         )
     }
 }
@@ -60,7 +65,8 @@ impl GridPoint {
     /// The point's file name in the store (without the directory).
     fn file_name(&self, membrane: MembraneModel) -> String {
         format!(
-            "kn{:.4e}_mu{}_mur{}_{}.json",
+            "cf{}_kn{:.4e}_mu{}_mur{}_{}.json",
+            self.compaction_friction,
             self.kn,
             self.mu,
             self.mu_r,
@@ -70,13 +76,20 @@ impl GridPoint {
 }
 
 impl CalibrationGrid {
-    /// Every point, kn outer, then μ, μr inner.
+    /// Every point, compaction friction outer, then kn, μ, μr inner.
     pub fn points(&self) -> Vec<GridPoint> {
-        let mut out = Vec::with_capacity(self.kn.len() * self.mu.len() * self.mu_r.len());
-        for &kn in &self.kn {
-            for &mu in &self.mu {
-                for &mu_r in &self.mu_r {
-                    out.push(GridPoint { kn, mu, mu_r });
+        let mut out = Vec::new();
+        for &compaction_friction in &self.compaction_friction {
+            for &kn in &self.kn {
+                for &mu in &self.mu {
+                    for &mu_r in &self.mu_r {
+                        out.push(GridPoint {
+                            compaction_friction,
+                            kn,
+                            mu,
+                            mu_r,
+                        });
+                    }
                 }
             }
         }
@@ -97,6 +110,7 @@ impl CalibrationGrid {
                 mu_r: Some(p.mu_r),
                 membrane: Some(self.membrane),
                 confining_kpa: None,
+                compaction_friction: Some(p.compaction_friction),
             },
         )
     }
@@ -201,17 +215,27 @@ pub fn run_grid(
             )
         })
         .collect();
-    // One compacted specimen serves the whole grid: read (or made) once, unless the store
-    // holds every point (then nothing runs).
-    let specimen = if held.iter().all(Option::is_some) {
-        None
-    } else {
-        Some(triaxial::load_or_compact(
-            &super::specimen_config(base, &grid.config(base, &points[0])?),
-            &mut |p| progress(0, total, p),
-        )?)
-    };
+    // One compacted specimen serves every point of its compaction friction: read (or made)
+    // once, before the runs, for the points the store does not hold.
+    let mut specimens: Vec<(f64, triaxial::CompactedSpecimen)> = Vec::new();
+    for (k, p) in points.iter().enumerate() {
+        if held[k].is_some() || specimens.iter().any(|s| s.0 == p.compaction_friction) {
+            continue;
+        }
+        let specimen = triaxial::load_or_compact(
+            &super::specimen_config(base, &grid.config(base, p)?),
+            &mut |q| progress(k, total, q),
+        )?;
+        specimens.push((p.compaction_friction, specimen));
+    }
     let results: Vec<Mutex<Option<PointResult>>> = (0..total).map(|_| Mutex::new(None)).collect();
+    let runner = PointRunner {
+        base,
+        grid,
+        threads,
+        specimens: &specimens,
+        store,
+    };
     let next = AtomicUsize::new(0);
     std::thread::scope(|scope| {
         for _ in 0..jobs {
@@ -222,15 +246,7 @@ pub fn run_grid(
                         break;
                     }
                     let p = points[k];
-                    let r = run_point(
-                        base,
-                        grid,
-                        &p,
-                        threads,
-                        (specimen.as_ref(), held[k].as_ref()),
-                        store,
-                        &|q| progress(k, total, q),
-                    );
+                    let r = runner.point(&p, held[k].as_ref(), &|q| progress(k, total, q));
                     *results[k].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
                 }
             });
@@ -270,40 +286,61 @@ pub fn run_grid(
 /// A point's row and run, or why it failed.
 type PointResult = Result<(CalibrationRow, TriaxialRun), String>;
 
-/// One point: the store's (`held`, read for this configuration) if it has it, else run on
-/// the specimen (and stored).
-fn run_point(
-    base: &TriaxialConfig,
-    grid: &CalibrationGrid,
-    p: &GridPoint,
+/// What every point of a grid's run shares.
+struct PointRunner<'a> {
+    base: &'a TriaxialConfig,
+    grid: &'a CalibrationGrid,
+    /// Threads of each run.
     threads: usize,
-    (specimen, held): (Option<&triaxial::CompactedSpecimen>, Option<&StoredPoint>),
-    store: Option<&Path>,
-    progress: &dyn Fn(TriaxialProgress),
-) -> PointResult {
-    let path = store.map(|d| points_dir(d).join(p.file_name(grid.membrane)));
-    if let (Some(s), Some(f)) = (held, &path) {
-        progress(TriaxialProgress::Stored(f.clone()));
-        // The row is derived again from the stored run (the file's copy is for readers).
-        let row = CalibrationRow::of(p, grid.membrane, &s.run, &base.lab_curve.points);
-        return Ok((row, s.run.clone()));
+    /// The compacted specimen of each compaction friction the runs need.
+    specimens: &'a [(f64, triaxial::CompactedSpecimen)],
+    store: Option<&'a Path>,
+}
+
+impl PointRunner<'_> {
+    /// One point: the store's (`held`, read for this configuration) if it has it, else run
+    /// on the specimen (and stored).
+    fn point(
+        &self,
+        p: &GridPoint,
+        held: Option<&StoredPoint>,
+        progress: &dyn Fn(TriaxialProgress),
+    ) -> PointResult {
+        let PointRunner {
+            base,
+            grid,
+            threads,
+            specimens,
+            store,
+        } = *self;
+        let path = store.map(|d| points_dir(d).join(p.file_name(grid.membrane)));
+        if let (Some(s), Some(f)) = (held, &path) {
+            progress(TriaxialProgress::Stored(f.clone()));
+            // The row is derived again from the stored run (the file's copy is for readers).
+            let row = CalibrationRow::of(p, grid.membrane, &s.run, &base.lab_curve.points);
+            return Ok((row, s.run.clone()));
+        }
+        let mut cfg = grid.config(base, p).map_err(|e| e.to_string())?;
+        cfg.threads = threads;
+        let fingerprint = run_fingerprint(&cfg);
+        let specimen = specimens
+            .iter()
+            .find(|s| s.0 == p.compaction_friction)
+            .map(|s| &s.1)
+            .ok_or_else(|| format!("{p}: no compacted specimen"))?;
+        let run = triaxial::run(&cfg, specimen, &mut |q| progress(q)).map_err(|e| e.to_string())?;
+        let row = CalibrationRow::of(p, grid.membrane, &run, &base.lab_curve.points);
+        if let Some(f) = &path {
+            let s = StoredPoint {
+                fingerprint,
+                row,
+                run,
+            };
+            let text = serde_json::to_vec_pretty(&s).expect("point serialises");
+            crate::fsutil::write_atomic(f, &text)
+                .map_err(|e| format!("cannot write {}: {e}", f.display()))?;
+            return Ok((s.row, s.run));
+        }
+        Ok((row, run))
     }
-    let mut cfg = grid.config(base, p).map_err(|e| e.to_string())?;
-    cfg.threads = threads;
-    let fingerprint = run_fingerprint(&cfg);
-    let specimen = specimen.ok_or_else(|| format!("{p}: no compacted specimen"))?;
-    let run = triaxial::run(&cfg, specimen, &mut |q| progress(q)).map_err(|e| e.to_string())?;
-    let row = CalibrationRow::of(p, grid.membrane, &run, &base.lab_curve.points);
-    if let Some(f) = &path {
-        let s = StoredPoint {
-            fingerprint,
-            row,
-            run,
-        };
-        let text = serde_json::to_vec_pretty(&s).expect("point serialises");
-        crate::fsutil::write_atomic(f, &text)
-            .map_err(|e| format!("cannot write {}: {e}", f.display()))?;
-        return Ok((s.row, s.run));
-    }
-    Ok((row, run))
 }

@@ -38,6 +38,8 @@ pub struct TriaxialOverrides {
     pub membrane: Option<MembraneModel>,
     /// Confining stress σ2, kPa.
     pub confining_kpa: Option<f64>,
+    /// Grain friction while the specimen is compacted in the mould (its packing density).
+    pub compaction_friction: Option<f64>,
 }
 
 /// `cfg` with the overrides applied (kn sets both kn and ks, as the paper's kn = ks), checked.
@@ -62,12 +64,16 @@ pub fn with_overrides(
     if let Some(s) = o.confining_kpa {
         c.loading.confining_kpa = s;
     }
+    if let Some(f) = o.compaction_friction {
+        c.preparation.compaction_friction = f;
+    }
     c.validate()?;
     Ok(c)
 }
 
 /// The specimen configuration a run shares with the others of a grid: the compaction does not
-/// depend on the run's kn, μ, μr, membrane or σ2, so it uses the base configuration's grains.
+/// depend on the run's kn, μ, μr, membrane or σ2, so it uses the base configuration's grains
+/// (and the run's preparation, its compaction friction among it).
 pub fn specimen_config(base: &TriaxialConfig, run: &TriaxialConfig) -> TriaxialConfig {
     TriaxialConfig {
         grains: base.grains.clone(),
@@ -179,6 +185,8 @@ pub fn friction_angle_deg(q_kpa: f64, sigma3_kpa: f64) -> f64 {
 /// One row of the calibration table.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CalibrationRow {
+    /// The compaction friction that made the specimen (its packing density).
+    pub compaction_friction: f64,
     /// kn = ks, N/m.
     pub kn: f64,
     /// μ.
@@ -218,6 +226,7 @@ impl CalibrationRow {
     pub fn of(p: &GridPoint, membrane: MembraneModel, run: &TriaxialRun, lab: &[[f64; 2]]) -> Self {
         let s = &run.summary;
         CalibrationRow {
+            compaction_friction: p.compaction_friction,
             kn: p.kn,
             mu: p.mu,
             mu_r: p.mu_r,
@@ -249,7 +258,8 @@ pub struct FailedPoint {
 
 /// A finished calibration (or one shard of it).
 pub struct Calibration {
-    /// Rows of the runs that finished, in grid order (kn outer, then μ, μr inner).
+    /// Rows of the runs that finished, in grid order (compaction friction outer, then kn, μ,
+    /// μr inner).
     pub rows: Vec<CalibrationRow>,
     /// Their runs, same order.
     pub runs: Vec<TriaxialRun>,
@@ -263,8 +273,11 @@ pub struct Calibration {
 pub fn check_grid(base: &TriaxialConfig, grid: &CalibrationGrid) -> anyhow::Result<()> {
     use anyhow::Context as _;
     anyhow::ensure!(
-        !grid.kn.is_empty() && !grid.mu.is_empty() && !grid.mu_r.is_empty(),
-        "the grid is empty: --kn, --mu and --mu-r each need at least one value"
+        !grid.compaction_friction.is_empty()
+            && !grid.kn.is_empty()
+            && !grid.mu.is_empty()
+            && !grid.mu_r.is_empty(),
+        "the grid is empty: --compaction-friction, --kn, --mu and --mu-r each need at least one value"
     );
     for p in grid.points() {
         grid.config(base, &p)
@@ -289,6 +302,11 @@ impl Calibration {
         };
         let b = self.best_row();
         [
+            (
+                "compaction friction",
+                b.compaction_friction,
+                &grid.compaction_friction,
+            ),
             ("kn", b.kn, &grid.kn),
             ("mu", b.mu, &grid.mu),
             ("mu_r", b.mu_r, &grid.mu_r),
@@ -307,7 +325,8 @@ impl Calibration {
             "Landing configuration with the dust contact law fitted by `lunar-dust calibrate`\n\
              against {} at sigma2 = {} kPa with the {} membrane: kn = ks = {:.3e} N/m,\n\
              mu = {}, mu_r = {} (misfit {:.1} kPa; {:+.1} % at 4 % strain, {:+.1} % at most\n\
-             over 6-10 %). Everything else from {}.",
+             over 6-10 %), on a specimen compacted with friction {} (porosity {:.3} when\n\
+             shearing started). Everything else from {}.",
             base.lab_curve.name,
             base.loading.confining_kpa,
             b.membrane,
@@ -317,6 +336,8 @@ impl Calibration {
             b.misfit_kpa,
             100.0 * b.error_at_4pct,
             100.0 * b.error_6_to_10pct,
+            b.compaction_friction,
+            b.porosity_initial,
             landing_config.display()
         )
     }
@@ -335,7 +356,8 @@ pub fn calibrate(
 /// The calibration table as text.
 pub fn table(c: &Calibration) -> String {
     let mut out = format!(
-        "{:>10} {:>5} {:>5} {:>8} {:>7} {:>6} {:>8} {:>7} {:>10} {:>7} {:>7} {:>8} {:>8} {:>6}\n",
+        "{:>5} {:>10} {:>5} {:>5} {:>8} {:>7} {:>6} {:>8} {:>7} {:>10} {:>7} {:>7} {:>8} {:>8} {:>6}\n",
+        "cf",
         "kn N/m",
         "mu",
         "mu_r",
@@ -353,7 +375,8 @@ pub fn table(c: &Calibration) -> String {
     );
     for (i, r) in c.rows.iter().enumerate() {
         out.push_str(&format!(
-            "{:>10.3e} {:>5.2} {:>5.2} {:>8} {:>7.1} {:>6.1} {:>8.1} {:>6.1}% {:>10} {:>7.1} {:>6.1}% {:>7.1}% {:>8.3} {:>6.0}{}\n",
+            "{:>5.2} {:>10.3e} {:>5.2} {:>5.2} {:>8} {:>7.1} {:>6.1} {:>8.1} {:>6.1}% {:>10} {:>7.1} {:>6.1}% {:>7.1}% {:>8.3} {:>6.0}{}\n",
+            r.compaction_friction,
             r.kn,
             r.mu,
             r.mu_r,

@@ -19,6 +19,10 @@ use super::triaxial::TriaxialCommon;
 pub struct CalibrateArgs {
     #[command(flatten)]
     pub common: TriaxialCommon,
+    /// Compaction friction values: the specimen's packing density (higher: looser), each
+    /// value compacted once (default: the config's).
+    #[arg(long, value_delimiter = ',')]
+    pub compaction_friction: Option<Vec<f64>>,
     /// Stiffness values kn = ks, N/m (they set the initial modulus).
     #[arg(long, value_delimiter = ',', default_value = "1e5")]
     pub kn: Vec<f64>,
@@ -62,6 +66,10 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         base.validate()?;
     }
     let grid = calibrate::CalibrationGrid {
+        compaction_friction: a
+            .compaction_friction
+            .clone()
+            .unwrap_or_else(|| vec![base.preparation.compaction_friction]),
         kn: a.kn.clone(),
         mu: a.mu.clone(),
         mu_r: a.mu_r.clone(),
@@ -120,7 +128,8 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
     let edges = c.best_on_edge(&grid);
     if !edges.is_empty() {
         eprintln!(
-            "warning: the best fit (kn = {:.3e} N/m, mu = {}, mu_r = {}) lies on the grid's edge in {}: the lab curve may be outside the grid; widen it",
+            "warning: the best fit (compaction friction {}, kn = {:.3e} N/m, mu = {}, mu_r = {}) lies on the grid's edge in {}: the lab curve may be outside the grid; widen it",
+            best.compaction_friction,
             best.kn,
             best.mu,
             best.mu_r,
@@ -134,11 +143,13 @@ pub fn run(a: CalibrateArgs) -> Result<()> {
         &c.fitted_header(&base, &a.landing_config),
     )?;
     let msg = format!(
-        "best fit ({} membrane): kn = ks = {:.3e} N/m, mu = {}, mu_r = {}: deviator at 4 % {:.1} kPa ({:+.1} % against the lab), at most {:+.1} % over 6-10 %, misfit {:.1} kPa; written to {}",
+        "best fit ({} membrane): kn = ks = {:.3e} N/m, mu = {}, mu_r = {}, on the specimen of compaction friction {} (porosity {:.3}): deviator at 4 % {:.1} kPa ({:+.1} % against the lab), at most {:+.1} % over 6-10 %, misfit {:.1} kPa; written to {}",
         best.membrane,
         best.kn,
         best.mu,
         best.mu_r,
+        best.compaction_friction,
+        best.porosity_initial,
         best.deviator_at_4pct_kpa,
         100.0 * best.error_at_4pct,
         100.0 * best.error_6_to_10pct,
@@ -164,8 +175,8 @@ fn write_runs(
     std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
     for (r, run) in c.rows.iter().zip(&c.runs) {
         let name = format!(
-            "triaxial_kn{:.0e}_mu{:.2}_mur{:.2}_{}.csv",
-            r.kn, r.mu, r.mu_r, r.membrane
+            "triaxial_cf{:.2}_kn{:.0e}_mu{:.2}_mur{:.2}_{}.csv",
+            r.compaction_friction, r.kn, r.mu, r.mu_r, r.membrane
         );
         super::write_file(&dir.join(name), &triaxial::to_csv(&run.samples))?;
     }
@@ -177,7 +188,10 @@ fn write_runs(
             .zip(&c.runs)
             .map(|(r, run)| {
                 super::triaxial::curve_series(
-                    format!("kn {:.1e}, mu {}, mu_r {}", r.kn, r.mu, r.mu_r),
+                    format!(
+                        "cf {}, kn {:.1e}, mu {}, mu_r {}",
+                        r.compaction_friction, r.kn, r.mu, r.mu_r
+                    ),
                     &run.samples,
                 )
             })

@@ -59,6 +59,10 @@ pub struct TriaxialArgs {
     /// kind) (default: the config's).
     #[arg(long)]
     pub membrane: Option<lunar_dust::config::triaxial::MembraneModel>,
+    /// Grain friction while the specimen is compacted in the mould: its packing density
+    /// (higher: looser; default: the config's).
+    #[arg(long)]
+    pub compaction_friction: Option<f64>,
     /// CSV of the curve (axial_strain, deviator_kpa, volumetric_strain, confining_kpa,
     /// mean_radius_m).
     #[arg(long, default_value = "triaxial.csv")]
@@ -98,6 +102,7 @@ pub fn run(a: TriaxialArgs) -> Result<()> {
             mu_r: a.mu_r,
             membrane: a.membrane,
             confining_kpa: a.common.confining_kpa,
+            compaction_friction: a.compaction_friction,
         },
     )?;
     let mut bars = TriaxialBars::new(a.common.quiet);

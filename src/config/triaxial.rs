@@ -149,9 +149,10 @@ pub struct PreparationConfig {
     pub compaction_friction: f64,
     /// Speed of the top platen during compaction, m/s.
     pub compaction_speed_mps: f64,
-    /// Consolidation ends when the bodies' rms speed is below this fraction of
-    /// the shearing platen speed (`loading.axial_strain_rate_per_s × height`).
-    pub rest_speed_fraction: f64,
+    /// Consolidation ends when the bodies' rms speed is below this rate times the specimen
+    /// height, 1/s (0.1: a tenth of the shearing speed at the default 1 /s). It does not
+    /// follow the loading rate, so every loading rate shears the same consolidated specimen.
+    pub rest_strain_rate_per_s: f64,
     /// Consolidation ends when σ1 and the applied confining stress are within this fraction
     /// of σ2 (and the grains are at rest).
     pub stress_tolerance: f64,
@@ -164,7 +165,7 @@ impl Default for PreparationConfig {
         PreparationConfig {
             compaction_friction: 0.1,
             compaction_speed_mps: 0.2,
-            rest_speed_fraction: 0.1,
+            rest_strain_rate_per_s: 0.1,
             stress_tolerance: 0.02,
             max_phase_time_s: 2.0,
         }
@@ -391,8 +392,8 @@ impl TriaxialConfig {
         )?;
         positive("preparation.compaction_speed_mps", p.compaction_speed_mps)?;
         in_range(
-            "preparation.rest_speed_fraction",
-            p.rest_speed_fraction,
+            "preparation.rest_strain_rate_per_s",
+            p.rest_strain_rate_per_s,
             1e-6,
             10.0,
             "must lie in [1e-6, 10]",

@@ -277,7 +277,7 @@ pub fn specimen_fingerprint(cfg: &TriaxialConfig) -> DemResult<u64> {
         // The consolidation's keys do not shape the compacted specimen: at their defaults in
         // the key, so a run may change them and keep the cached specimen.
         preparation: &PreparationConfig {
-            rest_speed_fraction: preparation.rest_speed_fraction,
+            rest_strain_rate_per_s: preparation.rest_strain_rate_per_s,
             stress_tolerance: preparation.stress_tolerance,
             ..cfg.preparation.clone()
         },
@@ -418,9 +418,7 @@ fn free_mass_kg(world: &World) -> f64 {
 
 /// The rms speed below which a phase counts as at rest, m/s.
 fn rest_speed(cfg: &TriaxialConfig) -> f64 {
-    cfg.preparation.rest_speed_fraction
-        * cfg.loading.axial_strain_rate_per_s
-        * cfg.specimen.height_m
+    cfg.preparation.rest_strain_rate_per_s * cfg.specimen.height_m
 }
 
 /// Stiffness at which the platen servo's gain was tuned, N/m.
@@ -1321,7 +1319,7 @@ mod tests {
         let mut run = base.clone();
         run.loading.axial_strain_rate_per_s = 0.5;
         run.loading.max_axial_strain = 0.05;
-        run.preparation.rest_speed_fraction = 0.2;
+        run.preparation.rest_strain_rate_per_s = 0.2;
         run.preparation.stress_tolerance = 0.01;
         run.threads = 1;
         assert_eq!(specimen_fingerprint(&run).unwrap(), key);
