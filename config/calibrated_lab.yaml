@@ -1,14 +1,15 @@
 # Landing configuration with the dust contact law fitted by `lunar-dust calibrate`
 # against lunar regolith simulant (paper) at sigma2 = 26 kPa with the physical membrane: kn = ks = 1.000e5 N/m,
-# mu = 0.3, mu_r = 0.4 (misfit 12.6 kPa; +2.8 % at 4 % strain, -20.4 % at most
-# over 6-10 %). Everything else from config/paper_disc.yaml.
+# mu = 0.5, mu_r = 0.4 (misfit 1.7 kPa; -2.9 % at 4 % strain, +2.6 % at most
+# over 6-10 %), on a specimen compacted with friction 0.5 (porosity 0.390 when
+# shearing started). Everything else from config/paper_disc.yaml.
 gravity_mps2: 1.68
 dust:
   name: dust
   density_kg_per_m3: 2770.0
   normal_stiffness_n_per_m: 100000.0
   tangential_stiffness_n_per_m: 100000.0
-  friction_coefficient: 0.3
+  friction_coefficient: 0.5
   normal_damping_ratio: 0.7
   tangential_damping_ratio: 0.7
   rolling_friction_coefficient: 0.4

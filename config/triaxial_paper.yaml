@@ -5,7 +5,8 @@
 # the membrane at 26 kPa the porosity on the membrane's enclosed volume is then 0.352-0.353
 # when shearing starts (measured), the paper's 0.35. (The default compaction friction, 0.1,
 # does that for the coarser grains of the reduced test specimen; these finer grains pack
-# denser: 0.338 with 0.1, 0.362 with 0.2, 0.373 with 0.3.)
+# denser: 0.338 with 0.1, 0.362 with 0.2, 0.373 with 0.3.) They fit the lab curve, which
+# hardens, at 0.39 (friction 0.5, `calibrate --compaction-friction 0.5`): at 0.35 they soften.
 # Every other key is shown with its default; a file need only name what it changes.
 gravity_mps2: 9.81
 specimen:
