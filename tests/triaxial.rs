@@ -405,7 +405,7 @@ fn each_compaction_friction_of_a_grid_shears_its_own_specimen() {
     // 061302), so that specimen is weaker at small strain. (The paper's finer grains also
     // loosen, by 0.04 from friction 0.15 to 0.5: docs/validation.md.)
     let mut base = base();
-    base.loading.max_axial_strain = 0.03;
+    base.loading.max_axial_strain = 0.025;
     ensure_specimen(&base);
     let dense = base.preparation.compaction_friction;
     let grid = calibrate::CalibrationGrid {
