@@ -19,8 +19,9 @@ use super::triaxial::TriaxialCommon;
 pub struct CalibrateArgs {
     #[command(flatten)]
     pub common: TriaxialCommon,
-    /// Compaction friction values: the specimen's packing density (higher: looser), each
-    /// value compacted once (default: the config's).
+    /// Compaction friction values: they set the specimen's packing density (more friction, a
+    /// looser packing, where the grains can hold one), each value compacted once (default: the
+    /// config's).
     #[arg(long, value_delimiter = ',')]
     pub compaction_friction: Option<Vec<f64>>,
     /// Stiffness values kn = ks, N/m (they set the initial modulus).

@@ -59,8 +59,9 @@ pub struct TriaxialArgs {
     /// kind) (default: the config's).
     #[arg(long)]
     pub membrane: Option<lunar_dust::config::triaxial::MembraneModel>,
-    /// Grain friction while the specimen is compacted in the mould: its packing density
-    /// (higher: looser; default: the config's).
+    /// Grain friction while the specimen is compacted in the mould: it sets the packing
+    /// density (more friction, a looser packing, where the grains can hold one; default: the
+    /// config's).
     #[arg(long)]
     pub compaction_friction: Option<f64>,
     /// CSV of the curve (axial_strain, deviator_kpa, volumetric_strain, confining_kpa,
