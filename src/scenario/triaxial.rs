@@ -44,7 +44,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::config::TriaxialConfig;
-use crate::config::triaxial::{LoadingConfig, MembraneModel, PreparationConfig};
+use crate::config::triaxial::{MembraneModel, PreparationConfig};
 use crate::dem::shape::UnitShape;
 use crate::dem::{
     BodyId, BodyInit, BondParams, DemError, DemResult, Material, MaterialId, Motion, Vec3, Wall,
@@ -246,12 +246,9 @@ struct SpecimenKey<'a> {
     grains: MaterialKey<'a>,
     platen: MaterialKey<'a>,
     preparation: &'a PreparationConfig,
-    /// σ2 and the servo's update interval of the relief in the mould, when not the defaults
-    /// (left out at the defaults, so that the keys of specimens made before do not change).
-    #[serde(skip_serializing_if = "Option::is_none")]
-    confining_kpa: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    update_every_steps: Option<u64>,
+    /// σ2 and the servo's update interval of the relief in the mould.
+    confining_kpa: f64,
+    update_every_steps: u64,
     shapes: &'a [UnitShape],
     threads_independent: bool,
 }
@@ -264,7 +261,7 @@ fn shapes(cfg: &TriaxialConfig) -> DemResult<Vec<UnitShape>> {
 /// The compacted specimen's cache key: everything that shapes it (not the run's kn, μ, σ2).
 pub fn specimen_fingerprint(cfg: &TriaxialConfig) -> DemResult<u64> {
     let shapes = shapes(cfg)?;
-    let (preparation, loading) = (PreparationConfig::default(), LoadingConfig::default());
+    let preparation = PreparationConfig::default();
     let key = SpecimenKey {
         format: SPECIMEN_FORMAT,
         gravity_mps2: cfg.gravity_mps2,
@@ -281,9 +278,8 @@ pub fn specimen_fingerprint(cfg: &TriaxialConfig) -> DemResult<u64> {
             stress_tolerance: preparation.stress_tolerance,
             ..cfg.preparation.clone()
         },
-        confining_kpa: Some(cfg.loading.confining_kpa).filter(|&k| k != loading.confining_kpa),
-        update_every_steps: Some(cfg.loading.update_every_steps)
-            .filter(|&n| n != loading.update_every_steps),
+        confining_kpa: cfg.loading.confining_kpa,
+        update_every_steps: cfg.loading.update_every_steps,
         shapes: &shapes,
         threads_independent: true,
     };
